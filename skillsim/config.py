@@ -1,0 +1,277 @@
+"""Typed, frozen configuration and its TOML loader.
+
+Every configurable part of the simulation is a frozen dataclass with defaults. TOML tables
+override fields; unknown keys and wrong types raise :class:`ConfigError` naming the file and
+the key. SI units everywhere (m, s, N, kg); field names carry the unit where it helps.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+import types
+import typing
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, TypeVar
+
+
+class SkillsimError(Exception):
+    """An error caused by user input: the CLI prints its message on one line and exits 2."""
+
+
+class ConfigError(SkillsimError, ValueError):
+    """A malformed or invalid configuration value; the message names the source and key."""
+
+
+T = TypeVar("T")
+
+
+def _describe(tp: Any) -> str:
+    origin = typing.get_origin(tp)
+    if origin is tuple:
+        return "an array of numbers"
+    if origin is typing.Literal:
+        return "one of " + ", ".join(repr(a) for a in typing.get_args(tp))
+    return {float: "a number", int: "an integer", bool: "true or false", str: "a string"}.get(
+        tp, getattr(tp, "__name__", str(tp))
+    )
+
+
+def _coerce(tp: Any, value: Any, where: str) -> Any:
+    """Check ``value`` against the annotation ``tp``; return it in canonical form."""
+    origin = typing.get_origin(tp)
+    if origin in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        return _coerce(args[0], value, where)
+    bad = ConfigError(f"{where}: expected {_describe(tp)}, got {value!r}")
+    if origin is typing.Literal:
+        if value not in typing.get_args(tp):
+            raise bad
+        return value
+    if origin is tuple:
+        if not isinstance(value, list | tuple):
+            raise bad
+        item_tp = typing.get_args(tp)[0]
+        items = tuple(_coerce(item_tp, v, f"{where}[{i}]") for i, v in enumerate(value))
+        args = typing.get_args(tp)
+        if args[-1] is not Ellipsis and len(items) != len(args):
+            raise ConfigError(f"{where}: expected {len(args)} numbers, got {len(items)}")
+        return items
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise bad
+        if not math.isfinite(value):
+            raise ConfigError(f"{where}: expected a finite number, got {value!r}")
+        return float(value)
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise bad
+        return value
+    if tp in (bool, str):
+        if not isinstance(value, tp):
+            raise bad
+        return value
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, Mapping):
+            raise ConfigError(f"{where}: expected a table, got {value!r}")
+        return build(tp, value, where)
+    raise TypeError(f"unsupported config annotation {tp!r} at {where}")
+
+
+def field_types(cls: type) -> dict[str, Any]:
+    """Resolved type annotations of a config dataclass's fields."""
+    hints = typing.get_type_hints(cls)
+    return {f.name: hints[f.name] for f in dataclasses.fields(cls)}
+
+
+def check_keys(cls: type, data: Mapping[str, Any], where: str) -> dict[str, Any]:
+    """Validate and coerce the keys of ``data`` against ``cls``'s fields (no construction)."""
+    types_ = field_types(cls)
+    unknown = sorted(set(data) - set(types_))
+    if unknown:
+        raise ConfigError(
+            f"{where}: unknown key {unknown[0]!r} (expected one of: {', '.join(sorted(types_))})"
+        )
+    return {k: _coerce(types_[k], v, f"{where}.{k}") for k, v in data.items()}
+
+
+def build(cls: type[T], data: Mapping[str, Any], where: str) -> T:
+    """Construct config dataclass ``cls`` from a TOML table; errors name ``where`` and the key."""
+    values = check_keys(cls, data, where)
+    try:
+        return cls(**values)
+    except ConfigError as exc:
+        raise ConfigError(f"{where}.{exc}") from None
+
+
+def replace(obj: T, where: str, **changes: Any) -> T:
+    """``dataclasses.replace`` with the same key and type checks as :func:`build`."""
+    values = check_keys(type(obj), changes, where)
+    try:
+        return dataclasses.replace(obj, **values)
+    except ConfigError as exc:
+        raise ConfigError(f"{where}.{exc}") from None
+
+
+def require(condition: bool, key: str, expectation: str, value: Any) -> None:
+    """Raise ``ConfigError("key: expected ..., got ...")`` unless ``condition``."""
+    if not condition:
+        raise ConfigError(f"{key}: expected {expectation}, got {value!r}")
+
+
+def load_toml(path: Path) -> dict[str, Any]:
+    """Read a TOML file; a missing or malformed file raises :class:`ConfigError`."""
+    try:
+        with path.open("rb") as fh:
+            return tomllib.load(fh)
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: file not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML ({exc})") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
+
+
+def to_dict(obj: Any) -> Any:
+    """A JSON-ready view of a (nested) config dataclass."""
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: to_dict(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, tuple | list):
+        return [to_dict(v) for v in obj]
+    return obj
+
+
+@dataclasses.dataclass(frozen=True)
+class SimConfig:
+    """Time base of the haptic loop.
+
+    ``sim_dt`` is the physics (servo) step, ``sample_dt`` the encoder sampling period that the
+    guidance policy and SkillNet see. ``sample_dt / sim_dt`` must be an integer: the default
+    1/990 s gives 33 physics steps per 1/30 s sample, the closest integer ratio to the
+    Phantom's 1 kHz servo loop (1/1000 s does not divide 1/30 s).
+    """
+
+    sim_dt: float = 1.0 / 990.0  # s
+    sample_dt: float = 1.0 / 30.0  # s
+
+    def __post_init__(self) -> None:
+        require(0 < self.sim_dt <= 0.005, "sim_dt", "0 < sim_dt <= 0.005 s", self.sim_dt)
+        require(self.sample_dt > 0, "sample_dt", "a positive period in s", self.sample_dt)
+        ratio = self.sample_dt / self.sim_dt
+        require(
+            abs(ratio - round(ratio)) < 1e-6 and round(ratio) >= 1,
+            "sample_dt",
+            f"an integer multiple of sim_dt={self.sim_dt!r}",
+            self.sample_dt,
+        )
+
+    @property
+    def steps_per_sample(self) -> int:
+        """Physics steps between two encoder samples."""
+        return round(self.sample_dt / self.sim_dt)
+
+
+@dataclasses.dataclass(frozen=True)
+class DeviceConfig:
+    """Phantom Premium 1.5A limits and encoder model (datasheet figures, design.md §3)."""
+
+    max_force_n: float = 8.5  # saturation of |F| at the tip; at most the 8.5 N peak
+    encoder_resolution_m: float = 3e-5  # nominal position resolution, 0.03 mm
+    encoder_noise_m: float = 5e-6  # white sensor noise, standard deviation per axis
+    velocity_cutoff_hz: float = 60.0  # first-order filter on the differentiated encoder
+
+    def __post_init__(self) -> None:
+        require(
+            0 < self.max_force_n <= 8.5, "max_force_n", "0 < max_force_n <= 8.5 N", self.max_force_n
+        )
+        require(
+            self.encoder_resolution_m >= 0,
+            "encoder_resolution_m",
+            "a non-negative length in m",
+            self.encoder_resolution_m,
+        )
+        require(
+            self.encoder_noise_m >= 0,
+            "encoder_noise_m",
+            "a non-negative length in m",
+            self.encoder_noise_m,
+        )
+        require(
+            self.velocity_cutoff_hz > 0,
+            "velocity_cutoff_hz",
+            "a positive frequency in Hz",
+            self.velocity_cutoff_hz,
+        )
+
+
+@dataclasses.dataclass(frozen=True)
+class HandProfile:
+    """Synthetic trainee hand (design.md §3). Defaults: a healthy dominant (right) hand.
+
+    The hand is an endpoint impedance (``mass_kg``, ``damping_ns_m``, ``stiffness_n_m``) that
+    pulls the stylus toward the intended point. Displacement amplitudes are RMS of the 3-D
+    displacement the involuntary force would cause on the free (unguided) stylus, in m.
+    """
+
+    mass_kg: float = 0.55
+    damping_ns_m: float = 6.5
+    stiffness_n_m: float = 135.0
+    delay_s: float = 0.15  # visuomotor feedback delay
+    correction_time_s: float = 0.35  # time constant of the visual error correction
+    feedforward_gain: float = 0.9  # accuracy of the internal model of the limb (1 = perfect)
+    tremor_amp_m: float = 1.0e-4  # physiological tremor, RMS at the tip
+    tremor_hz: float = 10.0  # centre frequency of the tremor band
+    tremor_bandwidth_hz: float = 4.0  # width of the tremor band (default 8-12 Hz)
+    noise_amp_m: float = 1.0e-5  # high-frequency jitter, RMS at the tip
+    noise_low_hz: float = 13.0  # lower edge of the jitter band
+    noise_high_hz: float = 45.0  # upper edge of the jitter band
+    wander_amp_m: float = 4.0e-4  # slow drift of the intended point, RMS
+    wander_high_hz: float = 0.5  # upper edge of the drift band (from 0.05 Hz)
+    jerk_amp_m: float = 3.0e-4  # irregular submovements (1-4 Hz) of the intended point, RMS
+
+    def __post_init__(self) -> None:
+        for name in ("mass_kg", "damping_ns_m", "stiffness_n_m", "correction_time_s"):
+            value = getattr(self, name)
+            require(value > 0, name, "a positive number", value)
+        for name in ("tremor_amp_m", "noise_amp_m", "wander_amp_m", "jerk_amp_m"):
+            value = getattr(self, name)
+            require(0 <= value <= 0.01, name, "an RMS amplitude between 0 and 0.01 m", value)
+        require(0 <= self.delay_s <= 0.5, "delay_s", "a delay between 0 and 0.5 s", self.delay_s)
+        require(
+            0 <= self.feedforward_gain <= 1.5,
+            "feedforward_gain",
+            "a gain between 0 and 1.5",
+            self.feedforward_gain,
+        )
+        require(
+            0 < self.tremor_bandwidth_hz < 2 * self.tremor_hz,
+            "tremor_bandwidth_hz",
+            "0 < bandwidth < 2 * tremor_hz",
+            self.tremor_bandwidth_hz,
+        )
+        require(
+            self.tremor_hz + self.tremor_bandwidth_hz / 2 < 100,
+            "tremor_hz",
+            "a band below 100 Hz",
+            self.tremor_hz,
+        )
+        require(
+            0 < self.noise_low_hz < self.noise_high_hz <= 200,
+            "noise_high_hz",
+            "0 < noise_low_hz < noise_high_hz <= 200 Hz",
+            self.noise_high_hz,
+        )
+        require(
+            0.05 < self.wander_high_hz <= 2,
+            "wander_high_hz",
+            "0.05 < f <= 2 Hz",
+            self.wander_high_hz,
+        )
+
+    @property
+    def tremor_band_hz(self) -> tuple[float, float]:
+        """(low, high) edges of the tremor band, Hz."""
+        half = self.tremor_bandwidth_hz / 2
+        return (self.tremor_hz - half, self.tremor_hz + half)

@@ -1,0 +1,125 @@
+"""The Phantom Premium in MuJoCo: tip pose and velocity, Jacobian, encoder, force output.
+
+Joint coordinates follow the Phantom convention q = (q1, q2, q3) with q3 the absolute forearm
+angle; in the MJCF the forearm hangs off an ``elbow`` hinge, so q3 = shoulder + elbow.
+Everything is read by name (``models/phantom_premium.xml``).
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from skillsim.config import DeviceConfig
+from skillsim.kinematics import inverse, within_limits
+from skillsim.resources import model_path
+
+JOINTS = ("yaw", "shoulder", "elbow")
+MOTORS = ("motor_yaw", "motor_shoulder", "motor_forearm")
+TIP_SITE = "tip"
+ORIGIN_SITE = "origin"
+
+#: d(MuJoCo joint angles)/d(Phantom q): yaw = q1, shoulder = q2, elbow = q3 - q2.
+_PHANTOM_TO_MUJOCO = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, -1.0, 1.0]])
+
+
+def load_spec() -> mujoco.MjSpec:
+    """The device model as an editable spec (the trainee adds its hand before compiling)."""
+    return mujoco.MjSpec.from_file(str(model_path()))
+
+
+class Device:
+    """The Phantom in a compiled model ``model``/``data`` that contains the device MJCF.
+
+    Args:
+        model, data: compiled MuJoCo model and its data.
+        config: force limit and encoder model.
+        rng: generator for the encoder noise.
+    """
+
+    def __init__(
+        self,
+        model: mujoco.MjModel,
+        data: mujoco.MjData,
+        config: DeviceConfig,
+        rng: np.random.Generator,
+    ) -> None:
+        self.model, self.data, self.config, self.rng = model, data, config, rng
+        self._qpos = np.array([model.joint(j).qposadr[0] for j in JOINTS])
+        self._dof = np.array([model.joint(j).dofadr[0] for j in JOINTS])
+        self._motors = np.array([model.actuator(a).id for a in MOTORS])
+        self.torque_limits = model.actuator_ctrlrange[self._motors, 1].copy()  # (3,) N m
+        self._tip = model.site(TIP_SITE).id
+        self._jacp = np.zeros((3, model.nv))
+
+    # --- state -------------------------------------------------------------------------------
+    def joint_angles(self) -> np.ndarray:
+        """Phantom joint angles (q1, q2, q3), rad."""
+        yaw, shoulder, elbow = self.data.qpos[self._qpos]
+        return np.array([yaw, shoulder, shoulder + elbow])
+
+    def set_joint_angles(self, q: np.ndarray) -> None:
+        """Place the arm at Phantom angles ``q`` (3,) rad, at rest, and update kinematics."""
+        self.data.qpos[self._qpos] = _PHANTOM_TO_MUJOCO @ np.asarray(q, dtype=float)
+        self.data.qvel[self._dof] = 0.0
+        mujoco.mj_forward(self.model, self.data)
+
+    def place_tip(self, position: np.ndarray) -> None:
+        """Place the arm at rest with its tip at ``position`` (3,) m (closed-form IK)."""
+        q = inverse(position)
+        if not within_limits(q):
+            mm = np.asarray(position) * 1e3
+            raise ValueError(f"tip position {mm.round(1)} mm is outside the device workspace")
+        self.set_joint_angles(q)
+
+    def tip_position(self) -> np.ndarray:
+        """True tip position (3,) m (kept for evaluation; the controller sees the encoder)."""
+        return self.data.site_xpos[self._tip].copy()
+
+    def jacobian(self) -> np.ndarray:
+        """d(tip)/d(q1, q2, q3) at the current state, (3, 3) m/rad."""
+        mujoco.mj_jacSite(self.model, self.data, self._jacp, None, self._tip)
+        return self._jacp[:, self._dof] @ _PHANTOM_TO_MUJOCO
+
+    def tip_velocity(self) -> np.ndarray:
+        """True tip velocity (3,) m/s."""
+        mujoco.mj_jacSite(self.model, self.data, self._jacp, None, self._tip)
+        return self._jacp @ self.data.qvel
+
+    # --- sensing -----------------------------------------------------------------------------
+    def read_encoder(self) -> np.ndarray:
+        """What the controller sees: the tip position quantised to the encoder resolution plus
+        white sensor noise, (3,) m."""
+        position = self.data.site_xpos[self._tip]
+        step = self.config.encoder_resolution_m
+        if step > 0:
+            position = np.round(position / step) * step
+        return position + self.rng.normal(0.0, self.config.encoder_noise_m, 3)
+
+    # --- actuation ---------------------------------------------------------------------------
+    def apply_force(self, force: np.ndarray) -> np.ndarray:
+        """Command the Cartesian tip force ``force`` (3,) N through the motors, tau = J^T F.
+
+        |F| is saturated at ``config.max_force_n`` (direction kept) and the torques at the
+        motors' limits; returns the force actually commanded, (3,) N.
+        """
+        force = np.asarray(force, dtype=float)
+        magnitude = float(np.linalg.norm(force))
+        if not np.isfinite(magnitude):
+            raise FloatingPointError(f"non-finite device force command {force}")
+        if magnitude > self.config.max_force_n:
+            force = force * (self.config.max_force_n / magnitude)
+        jac = self.jacobian()
+        torque = jac.T @ force
+        clipped = np.clip(torque, -self.torque_limits, self.torque_limits)
+        self.data.ctrl[self._motors] = clipped
+        if np.array_equal(clipped, torque):
+            return force
+        return np.linalg.solve(jac.T, clipped)
+
+    def applied_force(self) -> np.ndarray:
+        """Tip force (3,) N that the motor torques currently produce, F = J^-T tau."""
+        torque = self.data.ctrl[self._motors]
+        if not torque.any():
+            return np.zeros(3)
+        return np.linalg.solve(self.jacobian().T, torque)

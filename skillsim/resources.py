@@ -1,0 +1,29 @@
+"""Locate the data shipped with the package: the MJCF model and the scenario files.
+
+In a wheel they live under ``skillsim/_data/`` (``pyproject.toml`` force-includes the
+top-level ``models/`` and ``scenarios/`` there); in a source checkout or an editable install
+they are the top-level folders themselves.
+"""
+
+from __future__ import annotations
+
+from importlib.resources import files
+from pathlib import Path
+
+
+def data_dir(name: str) -> Path:
+    """Folder ``models`` or ``scenarios`` of the installed package or of the source tree."""
+    packaged = Path(str(files("skillsim") / "_data" / name))
+    if packaged.is_dir():
+        return packaged
+    return Path(__file__).resolve().parent.parent / name
+
+
+def model_path() -> Path:
+    """The Phantom Premium MJCF file."""
+    return data_dir("models") / "phantom_premium.xml"
+
+
+def scenarios_dir() -> Path:
+    """Folder of the built-in scenario TOML files."""
+    return data_dir("scenarios")

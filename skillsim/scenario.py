@@ -1,0 +1,313 @@
+"""Target paths and the scenario files that place them in the device workspace.
+
+A scenario (``scenarios/*.toml``) names a parametric path, its size, where it sits in the
+Phantom's workspace, how long a trial lasts and how many laps it makes, and may override
+hand parameters. All lengths in the files are in metres, times in seconds.
+
+The target is a point moving along the path: open paths are traced back and forth, each lap
+with a minimum-jerk time law (rest at both ends); closed paths loop at constant speed after a
+minimum-jerk ramp from rest. Speed is uniform in arc length.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, ClassVar, Literal
+
+import numpy as np
+
+from skillsim import kinematics
+from skillsim.config import (
+    ConfigError,
+    HandProfile,
+    build,
+    check_keys,
+    load_toml,
+    require,
+)
+from skillsim.resources import scenarios_dir
+
+# ---------------------------------------------------------------------------------------------
+# Path kinds: each maps u in [0, 1] to points (M, 3) in the path's local frame (m), centred.
+
+
+@dataclasses.dataclass(frozen=True)
+class Squiggly:
+    """The paper's squiggly line: an irregular wave along local x (open)."""
+
+    closed: ClassVar[bool] = False
+    length: float = 0.16  # m
+    amplitude: float = 0.018  # m
+    waves: float = 3.5
+
+    def __post_init__(self) -> None:
+        require(self.length > 0, "length", "a positive length in m", self.length)
+        require(self.amplitude >= 0, "amplitude", "a non-negative length in m", self.amplitude)
+        require(self.waves > 0, "waves", "a positive number", self.waves)
+
+    def points(self, u: np.ndarray) -> np.ndarray:
+        phase = 2 * np.pi * self.waves * u
+        wave = np.sin(phase) + 0.35 * np.sin(2.3 * phase + 0.7)
+        y = self.amplitude * wave / 1.35
+        return np.stack([self.length * (u - 0.5), y, np.zeros_like(u)], axis=-1)
+
+
+@dataclasses.dataclass(frozen=True)
+class Circle:
+    """A circle in the local x-y plane (closed)."""
+
+    closed: ClassVar[bool] = True
+    radius: float = 0.04  # m
+
+    def __post_init__(self) -> None:
+        require(self.radius > 0, "radius", "a positive length in m", self.radius)
+
+    def points(self, u: np.ndarray) -> np.ndarray:
+        a = 2 * np.pi * u
+        return np.stack([self.radius * np.cos(a), self.radius * np.sin(a), 0 * u], axis=-1)
+
+
+@dataclasses.dataclass(frozen=True)
+class Figure8:
+    """A lemniscate of Gerono in the local x-y plane (closed)."""
+
+    closed: ClassVar[bool] = True
+    width: float = 0.12  # m
+    height: float = 0.06  # m
+
+    def __post_init__(self) -> None:
+        require(self.width > 0, "width", "a positive length in m", self.width)
+        require(self.height > 0, "height", "a positive length in m", self.height)
+
+    def points(self, u: np.ndarray) -> np.ndarray:
+        a = 2 * np.pi * u
+        return np.stack(
+            [0.5 * self.width * np.sin(a), 0.5 * self.height * np.sin(2 * a), 0 * u], axis=-1
+        )
+
+
+@dataclasses.dataclass(frozen=True)
+class Suturing:
+    """Suturing-like loops: the needle circles the wound line (local x) while advancing (open)."""
+
+    closed: ClassVar[bool] = False
+    length: float = 0.10  # m, along the wound
+    radius: float = 0.015  # m, of each stitch loop
+    loops: int = 5
+
+    def __post_init__(self) -> None:
+        require(self.length > 0, "length", "a positive length in m", self.length)
+        require(self.radius > 0, "radius", "a positive length in m", self.radius)
+        require(self.loops >= 1, "loops", "an integer >= 1", self.loops)
+
+    def points(self, u: np.ndarray) -> np.ndarray:
+        a = 2 * np.pi * self.loops * u
+        return np.stack(
+            [
+                self.length * (u - 0.5) - 0.3 * self.radius * np.sin(a),
+                self.radius * np.sin(a),
+                self.radius * (np.cos(a) - 1.0),
+            ],
+            axis=-1,
+        )
+
+
+@dataclasses.dataclass(frozen=True)
+class NeedlePassing:
+    """Needle-passing arcs: successive curtate-cycloid arcs dipping through rings (open)."""
+
+    closed: ClassVar[bool] = False
+    length: float = 0.14  # m
+    depth: float = 0.025  # m, how far each arc dips
+    arcs: int = 4
+
+    def __post_init__(self) -> None:
+        require(self.length > 0, "length", "a positive length in m", self.length)
+        require(self.depth > 0, "depth", "a positive length in m", self.depth)
+        require(self.arcs >= 1, "arcs", "an integer >= 1", self.arcs)
+
+    def points(self, u: np.ndarray) -> np.ndarray:
+        a = 2 * np.pi * self.arcs * u
+        pitch = self.length / (2 * np.pi * self.arcs)
+        x = self.length * (u - 0.5) - 0.8 * pitch * np.sin(a)
+        dip = -0.5 * self.depth * (1.0 - np.cos(a))
+        return np.stack([x, dip, 0 * u], axis=-1)
+
+
+PathKind = Squiggly | Circle | Figure8 | Suturing | NeedlePassing
+
+PATH_KINDS: dict[str, type[PathKind]] = {
+    "squiggly": Squiggly,
+    "circle": Circle,
+    "figure8": Figure8,
+    "suturing": Suturing,
+    "needle_passing": NeedlePassing,
+}
+
+#: Local (x, y, z) axes of a path expressed in device coordinates, one row per local axis.
+PLANES: dict[str, np.ndarray] = {
+    # drawing on a table: local x runs left-right (device y), local y away from the user
+    "horizontal": np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]]),
+    # drawing on a wall facing the user: local x left-right, local y up
+    "frontal": np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]),
+    # a vertical plane pointing away from the user
+    "sagittal": np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]]),
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class Placement:
+    """Where the path sits: its centre in device coordinates (m) and the drawing plane."""
+
+    center: tuple[float, float, float] = tuple(float(c) for c in kinematics.WORKSPACE_CENTER)
+    plane: Literal["horizontal", "frontal", "sagittal"] = "horizontal"
+
+
+@dataclasses.dataclass(frozen=True)
+class Timing:
+    """How the target moves: trial length, number of laps, start ramp for closed paths."""
+
+    duration_s: float = 60.0
+    laps: int = 3
+    ramp_s: float = 1.5
+
+    def __post_init__(self) -> None:
+        require(self.duration_s > 0, "duration_s", "a positive duration in s", self.duration_s)
+        require(self.laps >= 1, "laps", "an integer >= 1", self.laps)
+        require(
+            0 <= self.ramp_s <= self.duration_s / self.laps,
+            "ramp_s",
+            "0 <= ramp_s <= duration_s / laps",
+            self.ramp_s,
+        )
+
+
+@dataclasses.dataclass(frozen=True)
+class Scenario:
+    """A task: a target path placed in the workspace, its timing, and hand overrides."""
+
+    name: str
+    description: str
+    path: PathKind
+    placement: Placement
+    timing: Timing
+    hand_overrides: tuple[tuple[str, Any], ...] = ()
+    source: str = "<memory>"
+
+    def __post_init__(self) -> None:
+        points = self.path_points(2000)
+        inside = kinematics.in_workspace(points)
+        if not inside.all():
+            bad = points[np.argmin(inside)] * 1e3
+            raise ConfigError(
+                f"{self.source}: placement.center: the path leaves the device workspace at "
+                f"({bad[0]:.1f}, {bad[1]:.1f}, {bad[2]:.1f}) mm; expected every point inside "
+                "the 191 x 381 x 267 mm box and reachable within the joint limits "
+                "(move the centre or shrink the path)"
+            )
+
+    @property
+    def rotation(self) -> np.ndarray:
+        """(3, 3) rows = local path axes in device coordinates."""
+        return PLANES[self.placement.plane]
+
+    def path_points(self, count: int) -> np.ndarray:
+        """``count`` points (count, 3) m along the placed path, in device coordinates."""
+        u = np.linspace(0.0, 1.0, count)
+        return self.path.points(u) @ self.rotation + np.asarray(self.placement.center)
+
+    def hand(self, base: HandProfile) -> HandProfile:
+        """``base`` with this scenario's hand overrides applied."""
+        return dataclasses.replace(base, **dict(self.hand_overrides))
+
+    def target(self, times: np.ndarray) -> np.ndarray:
+        """Target points (N, 3) m at ``times`` (N,) s; defined for any t >= 0."""
+        return self._arc_points(self._progress(np.asarray(times, dtype=float)))
+
+    def _progress(self, t: np.ndarray) -> np.ndarray:
+        """Arc-length fraction travelled; open paths return a back-and-forth value in [0, 1]."""
+        lap = self.timing.duration_s / self.timing.laps
+        if self.path.closed:
+            ramp = self.timing.ramp_s
+            if ramp == 0:
+                return t / lap
+            # minimum-jerk speed ramp from rest to the cruise speed 1/lap, integrated exactly
+            tau = np.clip(t / ramp, 0.0, 1.0)
+            ramp_part = ramp * (2.5 * tau**4 - 3 * tau**5 + tau**6)  # integral of 10t^3-15t^4+6t^5
+            return (np.where(t < ramp, ramp_part, ramp / 2 + (t - ramp))) / lap
+        index, frac = np.divmod(t / lap, 1.0)
+        s = frac**3 * (10 - 15 * frac + 6 * frac**2)  # minimum-jerk position profile
+        return np.where(index % 2 == 0, s, 1.0 - s)
+
+    def _arc_points(self, fraction: np.ndarray) -> np.ndarray:
+        table_u, table_s = self._arc_table
+        u = np.interp(np.mod(fraction, 1.0) if self.path.closed else fraction, table_s, table_u)
+        return self.path.points(u) @ self.rotation + np.asarray(self.placement.center)
+
+    @functools.cached_property
+    def _arc_table(self) -> tuple[np.ndarray, np.ndarray]:
+        u = np.linspace(0.0, 1.0, 4001)
+        steps = np.linalg.norm(np.diff(self.path.points(u), axis=0), axis=1)
+        s = np.concatenate([[0.0], np.cumsum(steps)])
+        return u, s / s[-1]
+
+
+def _parse(data: Mapping[str, Any], source: str, default_name: str) -> Scenario:
+    tables = {"scenario", "path", "placement", "hand"}
+    unknown = sorted(set(data) - tables)
+    if unknown:
+        raise ConfigError(
+            f"{source}: unknown table {unknown[0]!r} (expected: {', '.join(sorted(tables))})"
+        )
+    head = dict(data.get("scenario", {}))
+    name = head.pop("name", default_name)
+    description = head.pop("description", "")
+    for key, value in (("scenario.name", name), ("scenario.description", description)):
+        if not isinstance(value, str):
+            raise ConfigError(f"{source}: {key}: expected a string, got {value!r}")
+    timing = build(Timing, head, f"{source}: scenario")
+    path_table = dict(data.get("path", {}))
+    kind = path_table.pop("kind", None)
+    if kind not in PATH_KINDS:
+        raise ConfigError(
+            f"{source}: path.kind: expected one of {', '.join(PATH_KINDS)}, got {kind!r}"
+        )
+    path = build(PATH_KINDS[kind], path_table, f"{source}: path")
+    placement = build(Placement, data.get("placement", {}), f"{source}: placement")
+    overrides = check_keys(HandProfile, data.get("hand", {}), f"{source}: hand")
+    try:
+        HandProfile(**overrides)
+    except ConfigError as exc:
+        raise ConfigError(f"{source}: hand.{exc}") from None
+    return Scenario(
+        name=name,
+        description=description,
+        path=path,
+        placement=placement,
+        timing=timing,
+        hand_overrides=tuple(sorted(overrides.items())),
+        source=source,
+    )
+
+
+def builtin_names() -> list[str]:
+    """Names of the scenarios shipped in ``scenarios/``."""
+    return sorted(p.stem for p in scenarios_dir().glob("*.toml"))
+
+
+def load(name_or_path: str | Path) -> Scenario:
+    """A built-in scenario by name (``squiggly``) or a scenario file by path."""
+    text = str(name_or_path)
+    if text.endswith(".toml") or "/" in text or "\\" in text:
+        path = Path(text)
+    else:
+        path = scenarios_dir() / f"{text}.toml"
+        if not path.is_file():
+            raise ConfigError(
+                f"--scenario: unknown scenario {text!r} "
+                f"(built-in: {', '.join(builtin_names())}; or give a path to a .toml file)"
+            )
+    return _parse(load_toml(path), str(path), path.stem)

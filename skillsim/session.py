@@ -1,0 +1,331 @@
+"""The haptic loop: Phantom + trainee hand + guidance policy, stepped in MuJoCo.
+
+Two rates, as on a real haptic device:
+
+* every ``sample_dt`` (1/30 s) the encoder is sampled into the trace and the guidance policy
+  (the slow planner) returns a servo command;
+* every ``sim_dt`` (~1 ms) the servo evaluates that command against the current encoder
+  reading (a held force, or an impedance: reference point, stiffness, damping), adds the
+  policy's own servo-rate law if it has one, and the physics steps.
+
+With no guidance the device outputs nothing and the physics runs in native batches.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable
+from typing import Any
+
+import mujoco
+import numpy as np
+
+from skillsim import metrics, trainee
+from skillsim.config import DeviceConfig, HandProfile, SimConfig, SkillsimError, to_dict
+from skillsim.device import ORIGIN_SITE, TIP_SITE, Device, load_spec
+from skillsim.scenario import Scenario
+
+
+class SimulationDiverged(SkillsimError):
+    """The state became non-finite or implausibly fast; ``trace`` holds the samples so far."""
+
+    def __init__(self, message: str, trace: Trace) -> None:
+        super().__init__(message)
+        self.trace = trace
+
+
+# --- guidance interface ----------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class ForceCommand:
+    """Hold the Cartesian tip force ``force`` (3,) N until the next sample."""
+
+    force: np.ndarray
+
+
+@dataclasses.dataclass(frozen=True)
+class ImpedanceCommand:
+    """Servo F = K (reference - x_enc) - B v_enc every physics step until the next sample.
+
+    ``reference`` (3,) m, ``stiffness`` (3,) N/m and ``damping`` (3,) N s/m, diagonal.
+    """
+
+    reference: np.ndarray
+    stiffness: np.ndarray
+    damping: np.ndarray
+
+
+ServoCommand = ForceCommand | ImpedanceCommand
+
+
+@dataclasses.dataclass(frozen=True)
+class Observation:
+    """What a policy sees at sample ``index`` (time ``time`` s): the encoder samples so far,
+    ``encoder_history`` (index + 1, 3) m, the newest last."""
+
+    index: int
+    time: float
+    encoder_history: np.ndarray
+
+
+class GuidancePolicy:
+    """Base of every guidance policy. Subclasses override :meth:`command` and, for a law that
+    must run at the servo rate (e.g. a tremor canceller on the 1 kHz encoder stream), set
+    ``servo_rate = True`` and override :meth:`servo_force`."""
+
+    name = "base"
+    servo_rate = False
+
+    def reset(self, session: Session) -> None:
+        """Called once before the first sample."""
+
+    def command(self, observation: Observation) -> ServoCommand:
+        """The servo command until the next sample."""
+        return ForceCommand(np.zeros(3))
+
+    def servo_force(self, encoder: np.ndarray, velocity: np.ndarray, t: float) -> np.ndarray:
+        """Extra tip force (3,) N at each physics step, from the encoder (3,) m, its filtered
+        velocity (3,) m/s and the time t s."""
+        return np.zeros(3)
+
+
+class NoGuidance(GuidancePolicy):
+    """The device outputs no force: the trainee alone."""
+
+    name = "none"
+
+
+GUIDANCE: dict[str, type[GuidancePolicy]] = {"none": NoGuidance}
+
+
+# --- configuration and trace -----------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class SessionConfig:
+    """Everything that determines a run; the same config and seed give the same trace."""
+
+    scenario: Scenario
+    hand_name: str = "right"
+    hand: HandProfile = dataclasses.field(default_factory=HandProfile)
+    sim: SimConfig = dataclasses.field(default_factory=SimConfig)
+    device: DeviceConfig = dataclasses.field(default_factory=DeviceConfig)
+    guidance: str = "none"
+    seed: int = 0
+    duration_s: float | None = None  # None: the scenario's duration
+
+    @property
+    def sim_seconds(self) -> float:
+        """Simulated time, s."""
+        return self.duration_s if self.duration_s is not None else self.scenario.timing.duration_s
+
+    @property
+    def n_samples(self) -> int:
+        """Encoder samples in the trace."""
+        return round(self.sim_seconds / self.sim.sample_dt)
+
+
+@dataclasses.dataclass
+class Trace:
+    """Per-sample record of a run (N samples at ``sample_dt``); SI units.
+
+    Attributes:
+        time: (N,) s. target: (N, 3) m, the target point. measured: (N, 3) m, the encoder.
+        true: (N, 3) m, the true tip. intent: (N, 3) m, the hand's intended point.
+        hand_force: (N, 3) N, hand on stylus at the sample. device_force: (N, 3) N, mean device
+        force over the following sample period. joint_angles: (N, 3) rad, Phantom q1, q2, q3.
+        peak_force_n: largest device force magnitude at any physics step, N.
+    """
+
+    config: SessionConfig
+    time: np.ndarray
+    target: np.ndarray
+    measured: np.ndarray
+    true: np.ndarray
+    intent: np.ndarray
+    hand_force: np.ndarray
+    device_force: np.ndarray
+    joint_angles: np.ndarray
+    peak_force_n: float = 0.0
+    wall_seconds: float = 0.0
+
+    def truncated(self, count: int) -> Trace:
+        """The first ``count`` samples."""
+        arrays = {
+            f.name: getattr(self, f.name)[:count]
+            for f in dataclasses.fields(self)
+            if isinstance(getattr(self, f.name), np.ndarray)
+        }
+        return dataclasses.replace(self, **arrays)
+
+    @property
+    def rate_hz(self) -> float:
+        """Sampling rate of the trace, Hz."""
+        return 1.0 / self.config.sim.sample_dt
+
+
+def summary(trace: Trace) -> dict[str, Any]:
+    """The run's headline figures (mm at this edge; energies are band RMS in mm)."""
+    cfg = trace.config
+    force = np.linalg.norm(trace.device_force, axis=1)
+    sim_seconds = len(trace.time) * cfg.sim.sample_dt
+    return {
+        "scenario": cfg.scenario.name,
+        "hand": cfg.hand_name,
+        "guidance": cfg.guidance,
+        "seed": cfg.seed,
+        "sim_seconds": sim_seconds,
+        "wall_seconds": trace.wall_seconds,
+        "realtime_factor": sim_seconds / trace.wall_seconds if trace.wall_seconds > 0 else None,
+        "tracking_rmse_mm": 1e3 * metrics.rmse(trace.measured, trace.target),
+        "tremor_energy": 1e3 * metrics.tremor_energy(trace.measured, trace.rate_hz),
+        "noise_energy": 1e3 * metrics.noise_energy(trace.measured, trace.rate_hz),
+        "apen": metrics.apen_3d(trace.measured),
+        "mean_force_n": float(force.mean()) if force.size else 0.0,
+        "peak_force_n": trace.peak_force_n,
+    }
+
+
+def config_dict(config: SessionConfig) -> dict[str, Any]:
+    """The resolved config as JSON-ready data (saved beside every trace and recording)."""
+    data = to_dict(config)
+    data["scenario"]["path"] = {
+        "kind": type(config.scenario.path).__name__,
+        **data["scenario"]["path"],
+    }
+    data["scenario"]["hand_overrides"] = dict(config.scenario.hand_overrides)
+    data["n_samples"] = config.n_samples
+    return data
+
+
+# --- the loop --------------------------------------------------------------------------------
+
+
+class Session:
+    """One trial of the haptic loop, ready to :meth:`run`.
+
+    Args:
+        config: what to simulate.
+        policy: the guidance policy (default: built from ``config.guidance``).
+    """
+
+    def __init__(self, config: SessionConfig, policy: GuidancePolicy | None = None) -> None:
+        self.config = config
+        self.policy = policy if policy is not None else GUIDANCE[config.guidance]()
+        seeds = np.random.SeedSequence(config.seed).spawn(2)
+        spec = load_spec()
+        trainee.attach_hand(spec, config.hand, TIP_SITE, ORIGIN_SITE)
+        self.model = spec.compile()
+        self.model.opt.timestep = config.sim.sim_dt
+        self.data = mujoco.MjData(self.model)
+        self.device = Device(self.model, self.data, config.device, np.random.default_rng(seeds[0]))
+        n = config.n_samples
+        times = np.arange(n + 1) * config.sim.sample_dt
+        self.targets = config.scenario.target(times)
+        self.device.place_tip(self.targets[0])
+        self._hand = np.array([self.model.actuator(a).id for a in trainee.HAND_ACTUATORS])
+        self.trainee = trainee.Trainee(
+            config.hand,
+            config.sim,
+            self.targets,
+            self.apparent_mass(),
+            np.random.default_rng(seeds[1]),
+        )
+        self.data.ctrl[self._hand] = self.targets[0]
+        self._velocity = np.zeros(3)
+        self._last_encoder: np.ndarray | None = None
+
+    def apparent_mass(self) -> np.ndarray:
+        """Mass (3, 3) kg felt at the tip in the current pose: (J M^-1 J^T)^-1, hand included."""
+        mass_matrix = np.zeros((self.model.nv, self.model.nv))
+        mujoco.mj_fullM(self.model, self.data, mass_matrix)
+        jacp = np.zeros((3, self.model.nv))
+        mujoco.mj_jacSite(self.model, self.data, jacp, None, self.model.site(TIP_SITE).id)
+        return np.linalg.inv(jacp @ np.linalg.solve(mass_matrix, jacp.T))
+
+    def run(self, progress: Callable[[int, int], None] | None = None) -> Trace:
+        """Simulate the whole trial; ``progress(done, total)`` is called every 30 samples."""
+        cfg, m, d = self.config, self.model, self.data
+        n, steps, dt = cfg.n_samples, cfg.sim.steps_per_sample, cfg.sim.sim_dt
+        trace = Trace(
+            config=cfg,
+            time=np.arange(n) * cfg.sim.sample_dt,
+            target=self.targets[:n].copy(),
+            **{k: np.zeros((n, 3)) for k in ("measured", "true", "intent", "hand_force")},
+            device_force=np.zeros((n, 3)),
+            joint_angles=np.zeros((n, 3)),
+        )
+        self.policy.reset(self)
+        started = time.perf_counter()
+        peak = 0.0
+        for i in range(n):
+            trace.measured[i] = self.device.read_encoder()
+            trace.true[i] = self.device.tip_position()
+            trace.intent[i] = self.trainee.intent
+            trace.hand_force[i] = d.actuator_force[self._hand]
+            trace.joint_angles[i] = self.device.joint_angles()
+            command = self.policy.command(Observation(i, trace.time[i], trace.measured[: i + 1]))
+            hand = self.trainee.hand_commands(i, trace.true[i])
+            if (
+                isinstance(command, ForceCommand)
+                and not command.force.any()
+                and not (self.policy.servo_rate)
+            ):
+                self.device.apply_force(np.zeros(3))
+                self._last_encoder = None  # the velocity filter restarts with the next servo law
+                for k in range(steps):
+                    d.ctrl[self._hand] = hand[k]
+                    mujoco.mj_step(m, d)
+            else:
+                total = np.zeros(3)
+                for k in range(steps):
+                    force = self._servo(command, d.time, dt)
+                    applied = self.device.apply_force(force)
+                    total += applied
+                    peak = max(peak, float(np.linalg.norm(applied)))
+                    d.ctrl[self._hand] = hand[k]
+                    mujoco.mj_step(m, d)
+                trace.device_force[i] = total / steps
+            if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()) or (
+                np.abs(d.qvel).max() > 100.0
+            ):
+                trace.wall_seconds = time.perf_counter() - started
+                raise SimulationDiverged(
+                    f"simulation diverged at t = {trace.time[i]:.3f} s "
+                    f"(guidance {cfg.guidance!r}); the samples before it are kept",
+                    trace.truncated(i + 1),
+                )
+            if progress is not None and (i + 1) % 30 == 0:
+                progress(i + 1, n)
+        trace.peak_force_n = peak
+        trace.wall_seconds = time.perf_counter() - started
+        if progress is not None:
+            progress(n, n)
+        return trace
+
+    def _servo(self, command: ServoCommand, t: float, dt: float) -> np.ndarray:
+        """The servo law at one physics step: command evaluated on the encoder, (3,) N."""
+        encoder = self.device.read_encoder()
+        if self._last_encoder is None:
+            self._velocity = np.zeros(3)
+        else:
+            alpha = 1.0 - np.exp(-2 * np.pi * self.config.device.velocity_cutoff_hz * dt)
+            raw = (encoder - self._last_encoder) / dt
+            self._velocity = self._velocity + alpha * (raw - self._velocity)
+        self._last_encoder = encoder
+        if isinstance(command, ImpedanceCommand):
+            force = command.stiffness * (command.reference - encoder) - command.damping * (
+                self._velocity
+            )
+        else:
+            force = np.asarray(command.force, dtype=float)
+        if self.policy.servo_rate:
+            force = force + self.policy.servo_force(encoder, self._velocity, t)
+        return force
+
+
+def run(config: SessionConfig, progress: Callable[[int, int], None] | None = None) -> Trace:
+    """Build a :class:`Session` for ``config`` and run it."""
+    return Session(config).run(progress)

@@ -1,0 +1,198 @@
+"""The synthetic trainee hand: an endpoint impedance that holds the stylus and moves it.
+
+Physics, not replay. The hand is a Cartesian mass-spring-damper attached to the stylus tip
+(mass on the stylus, spring and damper as three MuJoCo actuators pulling the tip toward the
+hand's *intended point*), so a device force really pushes the hand and the hand reacts.
+
+The intended point u(t) is voluntary motion (design.md §3):
+
+    u = target + g_ff (M a_target + B v_target) / K      internal-model feedforward
+        + correction                                     delayed visual feedback (integral)
+        + wander + submovements                          slow drift and 1-4 Hz irregularity
+
+where the correction integrates the error the trainee *sees*, target - stylus, ``delay_s``
+late, with time constant ``correction_time_s``. It is updated at the sample rate and ramped
+linearly over the physics steps in between.
+
+Involuntary motion is a force from the hand's muscles: physiological tremor (band-limited
+noise, default 8-12 Hz) and high-frequency jitter (default 13-45 Hz). Its spectrum is shaped so
+that on the free stylus it would cause the configured RMS displacement: F(w) = Z(w) D(w) with
+the mechanical impedance Z(w) = K - w^2 M + j w B of hand plus device.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+
+from skillsim.config import HandProfile, SimConfig
+
+#: Named hand profiles. ``right``: healthy dominant hand. ``left``: non-dominant hand, about
+#: 30 % more tremor at the same frequency, 40 ms more delay, less smooth, noisier.
+#: ``expert``/``novice``: steadier / shakier than either.
+PROFILES: dict[str, HandProfile] = {
+    "right": HandProfile(),
+    "left": HandProfile(
+        delay_s=0.19,
+        feedforward_gain=0.8,
+        tremor_amp_m=1.3e-4,
+        noise_amp_m=1.5e-5,
+        wander_amp_m=6.0e-4,
+        jerk_amp_m=5.0e-4,
+    ),
+    "expert": HandProfile(
+        delay_s=0.13,
+        feedforward_gain=0.95,
+        tremor_amp_m=6.0e-5,
+        noise_amp_m=6.0e-6,
+        wander_amp_m=3.0e-4,
+        jerk_amp_m=1.5e-4,
+    ),
+    "novice": HandProfile(
+        delay_s=0.2,
+        feedforward_gain=0.7,
+        tremor_amp_m=1.7e-4,
+        noise_amp_m=2.0e-5,
+        wander_amp_m=8.0e-4,
+        jerk_amp_m=7.0e-4,
+    ),
+}
+
+HAND_BODY = "hand"
+HAND_ACTUATORS = ("hand_x", "hand_y", "hand_z")
+
+
+def attach_hand(spec: mujoco.MjSpec, profile: HandProfile, tip_site: str, world_site: str) -> None:
+    """Add the hand to a device spec: its mass on the stylus at ``tip_site`` and three Cartesian
+    impedance actuators (force = K (ctrl - x) - B dx/dt along world x, y, z, measured from
+    ``world_site``). The arm's weight is carried by the trainee (gravity compensated)."""
+    stylus = spec.site(tip_site).parent
+    hand = stylus.add_body(name=HAND_BODY, pos=spec.site(tip_site).pos)
+    hand.mass = profile.mass_kg
+    hand.inertia = [1e-6, 1e-6, 1e-6]  # a point mass held in the palm
+    hand.explicitinertial = True
+    hand.gravcomp = 1.0
+    for axis, name in enumerate(HAND_ACTUATORS):
+        gear = [0.0] * 6
+        gear[axis] = 1.0
+        actuator = spec.add_actuator(
+            name=name,
+            target=tip_site,
+            refsite=world_site,
+            trntype=mujoco.mjtTrn.mjTRN_SITE,
+            gear=gear,
+            gaintype=mujoco.mjtGain.mjGAIN_FIXED,
+            biastype=mujoco.mjtBias.mjBIAS_AFFINE,
+        )
+        actuator.gainprm[0] = profile.stiffness_n_m
+        actuator.biasprm[:3] = [0.0, -profile.stiffness_n_m, -profile.damping_ns_m]
+
+
+def band_limited(
+    rng: np.random.Generator, count: int, dt: float, low_hz: float, high_hz: float
+) -> np.ndarray:
+    """Stationary Gaussian noise (count, 3) with a flat spectrum in [low_hz, high_hz], unit
+    3-D RMS; returned as its one-sided spectrum (count // 2 + 1, 3), complex."""
+    freqs = np.fft.rfftfreq(count, dt)
+    in_band = (freqs >= low_hz) & (freqs <= high_hz)
+    spectrum = rng.standard_normal((freqs.size, 3)) + 1j * rng.standard_normal((freqs.size, 3))
+    spectrum *= in_band[:, None]
+    signal = np.fft.irfft(spectrum, n=count, axis=0)
+    rms = np.sqrt(np.mean(np.sum(signal**2, axis=1)))
+    return spectrum / rms if rms > 0 else spectrum
+
+
+def displacement_to_force(
+    spectrum: np.ndarray, count: int, dt: float, mass: np.ndarray, damping: float, stiffness: float
+) -> np.ndarray:
+    """Force (count, 3) N that drives the displacement with one-sided ``spectrum`` through the
+    impedance Z(w) = K - w^2 M + j w B (``mass`` (3, 3) kg)."""
+    omega = 2 * np.pi * np.fft.rfftfreq(count, dt)[:, None]
+    force = (stiffness + 1j * omega * damping) * spectrum - omega**2 * (spectrum @ mass.T)
+    return np.fft.irfft(force, n=count, axis=0)
+
+
+@dataclasses.dataclass
+class Trainee:
+    """A trainee performing one trial, seeded.
+
+    Args:
+        profile: hand parameters.
+        sim: time base.
+        targets: target points at the sample times 0, dt, ..., n_samples * dt, (n_samples + 1, 3) m.
+        apparent_mass: hand plus device mass seen at the tip, (3, 3) kg.
+        rng: generator for every random draw of this trainee.
+    """
+
+    profile: HandProfile
+    sim: SimConfig
+    targets: np.ndarray
+    apparent_mass: np.ndarray
+    rng: np.random.Generator
+
+    def __post_init__(self) -> None:
+        p, steps = self.profile, self.sim.steps_per_sample
+        n_samples = self.targets.shape[0] - 1
+        n_steps = n_samples * steps
+        dt = self.sim.sim_dt
+        involuntary = np.zeros((n_steps, 3))
+        for amp, (low, high) in (
+            (p.tremor_amp_m, p.tremor_band_hz),
+            (p.noise_amp_m, (p.noise_low_hz, p.noise_high_hz)),
+        ):
+            if amp > 0:
+                spectrum = amp * band_limited(self.rng, n_steps, dt, low, high)
+                involuntary += displacement_to_force(
+                    spectrum, n_steps, dt, self.apparent_mass, p.damping_ns_m, p.stiffness_n_m
+                )
+        #: involuntary muscle force at every physics step, (n_steps, 3) N
+        self.involuntary_force = involuntary
+        sdt = self.sim.sample_dt
+        drift = np.zeros_like(self.targets)
+        for amp, (low, high) in (
+            (p.wander_amp_m, (0.05, p.wander_high_hz)),
+            (p.jerk_amp_m, (1, 4)),
+        ):
+            if amp > 0:
+                spectrum = amp * band_limited(self.rng, n_samples + 1, sdt, low, high)
+                drift += np.fft.irfft(spectrum, n=n_samples + 1, axis=0)
+        velocity = np.gradient(self.targets, sdt, axis=0)
+        acceleration = np.gradient(velocity, sdt, axis=0)
+        feedforward = (acceleration @ self.apparent_mass.T + p.damping_ns_m * velocity) / (
+            p.stiffness_n_m
+        )
+        #: planned point before visual correction, (n_samples + 1, 3) m
+        self.plan = self.targets + p.feedforward_gain * feedforward + drift
+        self.plan[0] = self.targets[0]
+        self._seen_error = np.zeros_like(self.targets)
+        self._correction = np.zeros(3)
+        self._intent = self.plan[0].copy()
+        self._ramp = (np.arange(1, steps + 1) / steps)[:, None]
+
+    @property
+    def intent(self) -> np.ndarray:
+        """The intended point at the current sample, (3,) m."""
+        return self._intent
+
+    def hand_commands(self, index: int, seen_tip: np.ndarray) -> np.ndarray:
+        """Hand actuator commands for the physics steps after sample ``index``, (steps, 3) m.
+
+        ``seen_tip`` is the stylus position the trainee sees at this sample (true position).
+        """
+        p, sdt = self.profile, self.sim.sample_dt
+        self._seen_error[index] = self.targets[index] - seen_tip
+        delayed = (index - p.delay_s / sdt) if index > 0 else -1.0
+        if delayed >= 0:
+            low = int(delayed)
+            frac = delayed - low
+            high = min(low + 1, index)
+            error = (1 - frac) * self._seen_error[low] + frac * self._seen_error[high]
+            self._correction = self._correction + (sdt / p.correction_time_s) * error
+        start = self._intent
+        self._intent = self.plan[index + 1] + self._correction
+        steps = self.sim.steps_per_sample
+        ramp = start + self._ramp * (self._intent - start)
+        force = self.involuntary_force[index * steps : (index + 1) * steps]
+        return ramp + force / p.stiffness_n_m

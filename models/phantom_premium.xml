@@ -51,7 +51,7 @@
         <geom name="shoulder_quadrant" class="dark" type="cylinder" fromto="0 -0.035 0 0 -0.025 0"
           size="0.045"/>
         <geom name="upper_arm_collision" class="collision" fromto="0 0 0 0.209550 0 0" size="0.008"/>
-        <body name="coupler">
+        <body name="coupler" gravcomp="1">
           <!-- body "c": the parallelogram link parallel to the upper arm (offset l3 neglected) -->
           <inertial pos="0.104777 0 0" mass="0.026146" diaginertia="8.9e-7 1.3138e-4 1.3177e-4"/>
           <geom name="coupler_link" class="visual" fromto="0 0.012 0.0 0.17 0.012 0.0" size="0.003"/>
@@ -62,7 +62,7 @@
           <inertial pos="0.0524 0 0" mass="0.02622" diaginertia="5.7e-7 6.004e-5 6.029e-5"/>
           <geom name="forearm_link" class="visual" fromto="0 0 0 0.169545 0 0" size="0.005"/>
           <geom name="forearm_collision" class="collision" fromto="0 0 0 0.169545 0 0" size="0.007"/>
-          <body name="stylus" pos="0.169545 0 0">
+          <body name="stylus" pos="0.169545 0 0" gravcomp="1">
             <!-- passive gimbal and stylus: visual only, massless in the 3-DoF model -->
             <geom name="gimbal" class="dark" type="sphere" size="0.009"/>
             <geom name="stylus_pen" class="visual" fromto="0 0 0 -0.02 0 0.11" size="0.006"

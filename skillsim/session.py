@@ -26,6 +26,9 @@ from skillsim.config import DeviceConfig, HandProfile, SimConfig, SkillsimError,
 from skillsim.device import ORIGIN_SITE, TIP_SITE, Device, load_spec
 from skillsim.scenario import Scenario
 
+#: a joint faster than this (rad/s) means the loop has gone unstable
+MAX_JOINT_SPEED = 100.0
+
 
 class SimulationDiverged(SkillsimError):
     """The state became non-finite or implausibly fast; ``trace`` holds the samples so far."""
@@ -225,7 +228,12 @@ class Session:
         times = np.arange(n + 1) * config.sim.sample_dt
         self.targets = config.scenario.target(times)
         self.device.place_tip(self.targets[0])
-        self._hand = np.array([self.model.actuator(a).id for a in trainee.HAND_ACTUATORS])
+        hand_ids = [self.model.actuator(a).id for a in trainee.HAND_ACTUATORS]
+        assert hand_ids == list(range(hand_ids[0], hand_ids[0] + 3)), "hand actuators not adjacent"
+        #: views of the hand actuators' ctrl and force: a slice view is the cheapest way to write
+        #: them at every physics step
+        self._hand_ctrl = self.data.ctrl[hand_ids[0] : hand_ids[0] + 3]
+        self._hand_force = self.data.actuator_force[hand_ids[0] : hand_ids[0] + 3]
         self.trainee = trainee.Trainee(
             config.hand,
             config.sim,
@@ -233,7 +241,7 @@ class Session:
             self.apparent_mass(),
             np.random.default_rng(seeds[1]),
         )
-        self.data.ctrl[self._hand] = self.targets[0]
+        self._hand_ctrl[:] = self.targets[0]
         self._velocity = np.zeros(3)
         self._last_encoder: np.ndarray | None = None
 
@@ -257,6 +265,7 @@ class Session:
             device_force=np.zeros((n, 3)),
             joint_angles=np.zeros((n, 3)),
         )
+        hand_ctrl = self._hand_ctrl
         self.policy.reset(self)
         started = time.perf_counter()
         peak = 0.0
@@ -264,7 +273,7 @@ class Session:
             trace.measured[i] = self.device.read_encoder()
             trace.true[i] = self.device.tip_position()
             trace.intent[i] = self.trainee.intent
-            trace.hand_force[i] = d.actuator_force[self._hand]
+            trace.hand_force[i] = self._hand_force
             trace.joint_angles[i] = self.device.joint_angles()
             command = self.policy.command(Observation(i, trace.time[i], trace.measured[: i + 1]))
             hand = self.trainee.hand_commands(i, trace.true[i])
@@ -276,27 +285,25 @@ class Session:
                 self.device.apply_force(np.zeros(3))
                 self._last_encoder = None  # the velocity filter restarts with the next servo law
                 for k in range(steps):
-                    d.ctrl[self._hand] = hand[k]
+                    hand_ctrl[:] = hand[k]
                     mujoco.mj_step(m, d)
             else:
                 total = np.zeros(3)
                 for k in range(steps):
                     force = self._servo(command, d.time, dt)
-                    applied = self.device.apply_force(force)
+                    try:
+                        applied = self.device.apply_force(force)
+                    except FloatingPointError as exc:
+                        raise self._diverged(trace, i, started, str(exc)) from None
                     total += applied
                     peak = max(peak, float(np.linalg.norm(applied)))
-                    d.ctrl[self._hand] = hand[k]
+                    hand_ctrl[:] = hand[k]
                     mujoco.mj_step(m, d)
                 trace.device_force[i] = total / steps
-            if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()) or (
-                np.abs(d.qvel).max() > 100.0
-            ):
-                trace.wall_seconds = time.perf_counter() - started
-                raise SimulationDiverged(
-                    f"simulation diverged at t = {trace.time[i]:.3f} s "
-                    f"(guidance {cfg.guidance!r}); the samples before it are kept",
-                    trace.truncated(i + 1),
-                )
+            if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
+                raise self._diverged(trace, i, started, "non-finite joint state")
+            if np.abs(d.qvel).max() > MAX_JOINT_SPEED:
+                raise self._diverged(trace, i, started, "joint speed above 100 rad/s")
             if progress is not None and (i + 1) % 30 == 0:
                 progress(i + 1, n)
         trace.peak_force_n = peak
@@ -304,6 +311,17 @@ class Session:
         if progress is not None:
             progress(n, n)
         return trace
+
+    def _diverged(
+        self, trace: Trace, index: int, started: float, reason: str
+    ) -> SimulationDiverged:
+        """The divergence error for sample ``index``, carrying the samples up to it."""
+        trace.wall_seconds = time.perf_counter() - started
+        return SimulationDiverged(
+            f"simulation diverged at t = {trace.time[index]:.3f} s with guidance "
+            f"{self.config.guidance!r} ({reason}); the samples before it are kept",
+            trace.truncated(index + 1),
+        )
 
     def _servo(self, command: ServoCommand, t: float, dt: float) -> np.ndarray:
         """The servo law at one physics step: command evaluated on the encoder, (3,) N."""

@@ -1,0 +1,193 @@
+"""Rerun recordings of a run (headless, to ``.rrd``). Only this module imports rerun.
+
+Entity paths (SI units in the 3-D view; plots in mm and N, say so in their names):
+
+    world/target/path            static line strip: the scenario's path
+    world/target/point           the moving target point
+    world/stylus/measured        encoder reading (point) and, under .../trajectory, the whole path
+    world/stylus/true            true tip (point) and its whole path
+    world/hand/intent            the hand's intended point
+    world/force/device, .../hand arrows at the tip, 1 cm per N
+    world/arm/<body>             the Phantom's links: static geometry, one transform per sample
+    plots/tracking_error_mm      |measured - target|
+    plots/force_n                device and hand force magnitudes
+    plots/joint_angles_deg       q1, q2, q3
+    config                       the resolved config (JSON)
+
+The timeline is ``sim_time``.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import mujoco
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from skillsim.config import DeviceConfig
+from skillsim.device import Device, load_spec
+from skillsim.outputs import atomic
+from skillsim.session import Trace
+
+ARROW_M_PER_N = 0.01
+MOVING_BODIES = ("turret", "upper_arm", "coupler", "forearm", "stylus")
+
+
+def blueprint() -> rrb.Blueprint:
+    """Default layout: the 3-D scene beside three plots."""
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Spatial3DView(origin="world", name="Phantom and trainee"),
+            rrb.Vertical(
+                rrb.TimeSeriesView(origin="plots/tracking_error_mm", name="Tracking error (mm)"),
+                rrb.TimeSeriesView(origin="plots/force_n", name="Force (N)"),
+                rrb.TimeSeriesView(origin="plots/joint_angles_deg", name="Joint angles (deg)"),
+            ),
+            column_shares=[3, 2],
+        ),
+        collapse_panels=True,
+    )
+
+
+def _log_geometry(rec: rr.RecordingStream, model: mujoco.MjModel) -> None:
+    """Static visual geometry of every body, in body coordinates, under world/arm/<body>."""
+    for g in range(model.ngeom):
+        geom = model.geom(g)
+        if model.geom_group[g] != 2:
+            continue
+        body_id = model.geom_bodyid[g]
+        body = model.body(body_id).name if body_id > 0 else "base"
+        entity = f"world/arm/{body}/{geom.name}"
+        rgba = (255 * geom.rgba).astype(np.uint8)
+        rot = np.zeros(9)
+        mujoco.mju_quat2Mat(rot, geom.quat)
+        axis = rot.reshape(3, 3)[:, 2]
+        kind = mujoco.mjtGeom(model.geom_type[g])
+        if kind in (mujoco.mjtGeom.mjGEOM_CAPSULE, mujoco.mjtGeom.mjGEOM_CYLINDER):
+            half = geom.size[1] * axis
+            strip = [geom.pos - half, geom.pos + half]
+            rec.log(
+                entity,
+                rr.LineStrips3D([strip], radii=[geom.size[0]], colors=[rgba]),
+                static=True,
+            )
+        elif kind == mujoco.mjtGeom.mjGEOM_SPHERE:
+            rec.log(
+                entity, rr.Points3D([geom.pos], radii=[geom.size[0]], colors=[rgba]), static=True
+            )
+        elif kind == mujoco.mjtGeom.mjGEOM_BOX:
+            quat = np.roll(geom.quat, -1)  # MuJoCo wxyz -> Rerun xyzw
+            rec.log(
+                entity,
+                rr.Boxes3D(
+                    centers=[geom.pos],
+                    half_sizes=[geom.size],
+                    quaternions=[rr.Quaternion(xyzw=quat)],
+                    colors=[rgba],
+                    fill_mode="solid",
+                ),
+                static=True,
+            )
+
+
+def _body_poses(joint_angles: np.ndarray) -> tuple[mujoco.MjModel, dict[str, np.ndarray]]:
+    """World poses (N, 7: xyz + quaternion xyzw) of the moving bodies for each sample."""
+    model = load_spec().compile()
+    data = mujoco.MjData(model)
+    device = Device(model, data, DeviceConfig(), np.random.default_rng(0))
+    poses = {b: np.zeros((len(joint_angles), 7)) for b in MOVING_BODIES}
+    ids = {b: model.body(b).id for b in MOVING_BODIES}
+    for i, q in enumerate(joint_angles):
+        device.set_joint_angles(q)
+        for b, body_id in ids.items():
+            poses[b][i, :3] = data.xpos[body_id]
+            poses[b][i, 3:] = np.roll(data.xquat[body_id], -1)
+    return model, poses
+
+
+def record(trace: Trace, path: Path, config: dict[str, Any]) -> None:
+    """Write ``trace`` as a Rerun recording to ``path`` (atomically) with the resolved
+    ``config`` embedded as a text document."""
+    with atomic(path) as tmp:
+        rec = rr.RecordingStream("skillsim")
+        rec.save(tmp, default_blueprint=blueprint())
+        _log_trace(rec, trace, config)
+        rec.flush()
+        rec.disconnect()
+
+
+def _log_trace(rec: rr.RecordingStream, trace: Trace, config: dict[str, Any]) -> None:
+    scenario = trace.config.scenario
+    times = rr.TimeColumn("sim_time", duration=trace.time)
+    rec.log(
+        "config",
+        rr.TextDocument(json.dumps(config, indent=2), media_type="text/plain"),
+        static=True,
+    )
+    rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    rec.log(
+        "world/target/path",
+        rr.LineStrips3D([scenario.path_points(2000)], radii=[0.0006], colors=[[90, 200, 90]]),
+        static=True,
+    )
+
+    def points(entity: str, positions: np.ndarray, color: list[int], radius: float) -> None:
+        rec.log(entity, rr.Points3D.from_fields(radii=[radius], colors=[color]), static=True)
+        rec.send_columns(entity, indexes=[times], columns=rr.Points3D.columns(positions=positions))
+
+    points("world/target/point", trace.target, [90, 200, 90], 0.002)
+    points("world/stylus/measured", trace.measured, [230, 80, 60], 0.0015)
+    points("world/stylus/true", trace.true, [240, 200, 60], 0.0012)
+    points("world/hand/intent", trace.intent, [80, 140, 240], 0.0012)
+    for name, positions, color in (
+        ("measured", trace.measured, [230, 80, 60]),
+        ("true", trace.true, [240, 200, 60]),
+    ):
+        rec.log(
+            f"world/stylus/{name}/trajectory",
+            rr.LineStrips3D([positions], radii=[0.0003], colors=[color]),
+            static=True,
+        )
+    for name, force, color in (
+        ("device", trace.device_force, [230, 60, 200]),
+        ("hand", trace.hand_force, [80, 140, 240]),
+    ):
+        entity = f"world/force/{name}"
+        rec.log(entity, rr.Arrows3D.from_fields(colors=[color], radii=[0.0008]), static=True)
+        rec.send_columns(
+            entity,
+            indexes=[times],
+            columns=rr.Arrows3D.columns(origins=trace.true, vectors=ARROW_M_PER_N * force),
+        )
+    model, poses = _body_poses(trace.joint_angles)
+    _log_geometry(rec, model)
+    for body, pose in poses.items():
+        rec.send_columns(
+            f"world/arm/{body}",
+            indexes=[times],
+            columns=rr.Transform3D.columns(translation=pose[:, :3], quaternion=pose[:, 3:]),
+        )
+    scalars = {
+        "plots/tracking_error_mm": (
+            1e3 * np.linalg.norm(trace.measured - trace.target, axis=1)[:, None],
+            ["tracking error"],
+        ),
+        "plots/force_n": (
+            np.stack(
+                [
+                    np.linalg.norm(trace.device_force, axis=1),
+                    np.linalg.norm(trace.hand_force, axis=1),
+                ],
+                axis=1,
+            ),
+            ["device", "hand"],
+        ),
+        "plots/joint_angles_deg": (np.degrees(trace.joint_angles), ["q1", "q2", "q3"]),
+    }
+    for entity, (values, names) in scalars.items():
+        rec.log(entity, rr.SeriesLines(names=names), static=True)
+        rec.send_columns(entity, indexes=[times], columns=rr.Scalars.columns(scalars=values))

@@ -1,0 +1,179 @@
+"""`skillsim run`: figures, JSON, Rerun recording read back with Rerun's own tools, bad input."""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+from rerun.chunk import RrdReader
+
+from skillsim.cli import main
+
+JSON_KEYS = {
+    "scenario", "hand", "guidance", "seed", "sim_seconds", "wall_seconds", "realtime_factor",
+    "tracking_rmse_mm", "tremor_energy", "noise_energy", "apen", "mean_force_n", "peak_force_n",
+}  # fmt: skip
+
+
+def run_cli(args: list[str], capsys) -> tuple[int, str, str]:
+    try:
+        main(args)
+        code = 0
+    except SystemExit as exc:
+        code = exc.code if isinstance(exc.code, int) else 1
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_run_prints_the_summary_and_writes_json(tmp_path, capsys):
+    path = tmp_path / "run.json"
+    code, out, _ = run_cli(
+        ["run", "--scenario", "squiggly", "--hand", "left", "--duration", "4", "--seed", "3",
+         "--json", str(path)],
+        capsys,
+    )  # fmt: skip
+    assert code == 0
+    assert "tracking RMSE" in out and "real-time factor" in out
+    data = json.loads(path.read_text())
+    assert set(data) >= JSON_KEYS
+    assert (data["scenario"], data["hand"], data["guidance"], data["seed"]) == (
+        "squiggly",
+        "left",
+        "none",
+        3,
+    )
+    assert data["sim_seconds"] == pytest.approx(4.0)
+    assert data["tremor_energy"] > 0 and data["realtime_factor"] > 1
+    assert data["config"]["hand"]["tremor_amp_m"] == pytest.approx(1.3e-4)
+    assert data["config"]["sim"]["sim_dt"] == pytest.approx(1 / 990)
+
+
+def test_hand_overrides_from_the_command_line_reach_the_config(tmp_path, capsys):
+    path = tmp_path / "run.json"
+    args = ["run", "--duration", "2", "--tremor-amp", "0.2", "--tremor-hz", "9", "--noise", "0.02",
+            "--delay", "0.1", "--json", str(path)]  # fmt: skip
+    assert run_cli(args, capsys)[0] == 0
+    hand = json.loads(path.read_text())["config"]["hand"]
+    assert (hand["tremor_amp_m"], hand["tremor_hz"], hand["noise_amp_m"], hand["delay_s"]) == (
+        pytest.approx(2e-4),
+        9.0,
+        pytest.approx(2e-5),
+        0.1,
+    )
+
+
+def entity_rows(path) -> dict[str, dict[bool, int]]:
+    """Entity path -> {static: rows} from Rerun's own reader."""
+    rows: dict[str, dict[bool, int]] = {}
+    for line in str(RrdReader(str(path)).store().summary()).splitlines():
+        match = re.match(r"(\S+) rows=(\d+) static=(\w+)", line)
+        if match:
+            rows.setdefault(match[1], {})[match[3] == "True"] = int(match[2])
+    return rows
+
+
+def test_recording_has_the_documented_entities_and_one_row_per_sample(tmp_path, capsys):
+    path = tmp_path / "run.rrd"
+    code, *_ = run_cli(["run", "--duration", "3", "--record", str(path)], capsys)
+    assert code == 0
+    rows = entity_rows(path)
+    samples = 90
+    temporal = [
+        "/world/target/point",
+        "/world/stylus/measured",
+        "/world/stylus/true",
+        "/world/hand/intent",
+        "/world/force/device",
+        "/world/force/hand",
+        "/world/arm/upper_arm",
+        "/world/arm/forearm",
+        "/world/arm/turret",
+        "/plots/tracking_error_mm",
+        "/plots/force_n",
+        "/plots/joint_angles_deg",
+    ]
+    for entity in temporal:
+        assert rows[entity][False] == samples, entity
+    static = [
+        "/world/target/path",
+        "/config",
+        "/world/stylus/measured/trajectory",
+        "/world/arm/upper_arm/upper_arm_link",
+        "/world/arm/base/base_plate",
+    ]
+    for entity in static:
+        assert rows[entity] == {True: 1}, entity
+    assert (tmp_path / "run.rrd").stat().st_size > 0
+    assert list(tmp_path.iterdir()) == [path]  # no temporary files left behind
+
+
+def test_recording_passes_rerun_rrd_verify(tmp_path, capsys):
+    path = tmp_path / "run.rrd"
+    assert run_cli(["run", "--duration", "2", "--record", str(path)], capsys)[0] == 0
+    rerun = shutil.which("rerun", path=str(Path(sys.executable).parent)) or shutil.which("rerun")
+    assert rerun is not None, "the rerun CLI (from rerun-sdk) is not installed"
+    result = subprocess.run([rerun, "rrd", "verify", str(path)], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+
+
+def bad_scenario(tmp_path) -> str:
+    path = tmp_path / "broken.toml"
+    path.write_text(
+        textwrap.dedent("""
+        [scenario]
+        duration_s = 10.0
+        [path]
+        kind = "circle"
+        radius = "wide"
+    """)
+    )
+    return str(path)
+
+
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["run", "--scenario", "nowhere"], "unknown scenario 'nowhere'"),
+        (["run", "--scenario", "BAD"], "path.radius"),
+        (["run", "--tremor-amp", "-1"], "--tremor-amp"),
+        (["run", "--delay", "3"], "--delay"),
+        (["run", "--duration", "0"], "--duration"),
+        (["run", "--hand", "middle"], "--hand"),
+        (["run", "--record", "NODIR/out.rrd"], "does not exist"),
+        (["run", "--json", "FILE/out.json"], "--json"),
+        (["run", "--record", "TMP"], "is a directory"),
+    ],
+)
+def test_bad_input_gives_one_line_exit_2_and_no_output(tmp_path, capsys, args, needle):
+    (tmp_path / "file").write_text("x")
+    substitutions = {
+        "BAD": bad_scenario(tmp_path),
+        "NODIR/out.rrd": str(tmp_path / "nodir" / "out.rrd"),
+        "FILE/out.json": str(tmp_path / "file" / "out.json"),
+        "TMP": str(tmp_path),
+    }
+    args = [substitutions.get(a, a) for a in args]
+    before = sorted(p.name for p in tmp_path.iterdir())
+    code, out, err = run_cli(
+        [*args, "--json", str(tmp_path / "ok.json")] if "--json" not in args else args, capsys
+    )
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("skillsim: error:"), err
+    assert needle in lines[0]
+    assert "Traceback" not in err + out
+    assert sorted(p.name for p in tmp_path.iterdir()) == before  # nothing written
+
+
+def test_unwritable_output_fails_before_the_simulation(tmp_path, capsys):
+    code, out, _ = run_cli(
+        ["run", "--duration", "60", "--record", str(tmp_path / "no" / "x.rrd")], capsys
+    )
+    assert code == 2
+    assert "tracking RMSE" not in out

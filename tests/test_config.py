@@ -1,0 +1,45 @@
+"""Typed config: integer sample ratio, type checks, validation messages."""
+
+from __future__ import annotations
+
+import pytest
+
+from skillsim.config import ConfigError, HandProfile, SimConfig, build, replace
+
+
+def test_default_time_base_is_33_physics_steps_per_sample():
+    sim = SimConfig()
+    assert sim.steps_per_sample == 33
+    assert 1 / sim.sim_dt == pytest.approx(990.0)
+
+
+def test_sample_period_must_be_an_integer_number_of_physics_steps():
+    with pytest.raises(ConfigError, match="sample_dt"):
+        SimConfig(sim_dt=0.001)  # 1/30 s is not a multiple of 1 ms
+    assert SimConfig(sim_dt=1 / 1200).steps_per_sample == 40
+
+
+@pytest.mark.parametrize(
+    "data, message",
+    [
+        ({"tremor_amp_m": "big"}, "expected a number"),
+        ({"tremor_amp_m": True}, "expected a number"),
+        ({"tremor": 1.0}, "unknown key 'tremor'"),
+        ({"delay_s": 2.0}, "delay_s"),
+        ({"tremor_amp_m": float("nan")}, "finite"),
+    ],
+)
+def test_build_rejects_bad_tables(data, message):
+    with pytest.raises(ConfigError, match=message) as err:
+        build(HandProfile, data, "file.toml: hand")
+    assert str(err.value).startswith("file.toml: hand")
+
+
+def test_replace_validates_like_build():
+    assert replace(HandProfile(), "hand", tremor_amp_m=2e-4).tremor_amp_m == 2e-4
+    with pytest.raises(ConfigError, match="tremor_amp_m"):
+        replace(HandProfile(), "hand", tremor_amp_m=1.0)
+
+
+def test_integers_are_accepted_where_numbers_are_expected():
+    assert build(HandProfile, {"stiffness_n_m": 150}, "x").stiffness_n_m == 150.0

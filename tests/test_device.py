@@ -1,0 +1,95 @@
+"""Device: force output through the motors, saturation, encoder."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+import pytest
+
+from skillsim import kinematics
+from skillsim.config import ConfigError, DeviceConfig
+from skillsim.device import Device
+from skillsim.resources import model_path
+from tests.test_model import random_valid_angles
+
+
+def make_device(**config) -> Device:
+    model = mujoco.MjModel.from_xml_path(str(model_path()))
+    return Device(model, mujoco.MjData(model), DeviceConfig(**config), np.random.default_rng(0))
+
+
+def directions(rng: np.random.Generator, count: int) -> np.ndarray:
+    v = rng.standard_normal((count, 3))
+    return v / np.linalg.norm(v, axis=1, keepdims=True)
+
+
+def test_peak_force_is_reached_in_every_pose_and_direction():
+    device = make_device()
+    rng = np.random.default_rng(0)
+    for q, u in zip(random_valid_angles(rng, 200), directions(rng, 200), strict=True):
+        device.set_joint_angles(q)
+        applied = device.apply_force(8.5 * u)
+        np.testing.assert_allclose(applied, 8.5 * u, atol=1e-9)
+        np.testing.assert_allclose(device.applied_force(), 8.5 * u, atol=1e-6)
+
+
+@pytest.mark.parametrize("limit", [8.5, 3.0])
+def test_force_is_never_above_the_limit(limit):
+    device = make_device(max_force_n=limit)
+    rng = np.random.default_rng(1)
+    for q, u in zip(random_valid_angles(rng, 200), directions(rng, 200), strict=True):
+        device.set_joint_angles(q)
+        applied = device.apply_force(rng.uniform(0, 500) * u)
+        assert np.linalg.norm(applied) <= limit + 1e-9
+        assert np.linalg.norm(device.applied_force()) <= limit + 1e-6
+        # saturation keeps the direction
+        assert np.dot(applied, u) == pytest.approx(np.linalg.norm(applied))
+
+
+def test_motor_torques_produce_the_commanded_tip_force():
+    # virtual work: MuJoCo's generalised actuator force equals J_mj^T F
+    device = make_device()
+    m, d = device.model, device.data
+    rng = np.random.default_rng(2)
+    for q, u in zip(random_valid_angles(rng, 20), directions(rng, 20), strict=True):
+        device.set_joint_angles(q)
+        force = 5.0 * u
+        device.apply_force(force)
+        mujoco.mj_forward(m, d)
+        jacp = np.zeros((3, m.nv))
+        mujoco.mj_jacSite(m, d, jacp, None, m.site("tip").id)
+        np.testing.assert_allclose(d.qfrc_actuator, jacp.T @ force, atol=1e-9)
+
+
+def test_non_finite_force_is_refused():
+    device = make_device()
+    device.set_joint_angles(kinematics.inverse(kinematics.WORKSPACE_CENTER))
+    with pytest.raises(FloatingPointError):
+        device.apply_force(np.array([np.nan, 0, 0]))
+
+
+def test_encoder_quantises_and_adds_noise():
+    quiet = make_device(encoder_noise_m=0.0)
+    quiet.place_tip(kinematics.WORKSPACE_CENTER + 1.2345e-5)
+    reading = quiet.read_encoder()
+    np.testing.assert_allclose(reading / 3e-5, np.round(reading / 3e-5), atol=1e-9)
+    assert np.abs(reading - quiet.tip_position()).max() <= 1.5e-5 + 1e-12
+    noisy = make_device(encoder_noise_m=1e-5)
+    noisy.place_tip(kinematics.WORKSPACE_CENTER)
+    samples = np.array([noisy.read_encoder() for _ in range(4000)])
+    assert samples.std(axis=0) == pytest.approx([1e-5] * 3, rel=0.1)
+    quantised = np.round(noisy.tip_position() / 3e-5) * 3e-5  # the noise adds no dither
+    np.testing.assert_allclose(samples.mean(axis=0), quantised, atol=1e-6)
+
+
+def test_place_tip_outside_the_workspace_is_refused():
+    with pytest.raises(ValueError, match="outside the device workspace"):
+        make_device().place_tip(np.array([0.0, 0.0, 0.5]))
+
+
+@pytest.mark.parametrize(
+    "field, value", [("max_force_n", 9.0), ("max_force_n", 0.0), ("encoder_noise_m", -1.0)]
+)
+def test_device_config_rejects_values_beyond_the_hardware(field, value):
+    with pytest.raises(ConfigError, match=field):
+        DeviceConfig(**{field: value})

@@ -1,0 +1,77 @@
+"""Metrics: band energies land in their band, the taper keeps the path out, ApEn by definition."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from skillsim import metrics, scenario
+
+
+def sine(freq: float, rms: float, n: int = 600, rate: float = 30.0) -> np.ndarray:
+    t = np.arange(n) / rate
+    return np.stack([rms * math.sqrt(2) * np.sin(2 * np.pi * freq * t), 0 * t, 0 * t], axis=1)
+
+
+@pytest.mark.parametrize("freq", [8.5, 10.0, 11.5])
+def test_tremor_band_reads_the_rms_of_a_sinusoid_inside_it(freq):
+    x = sine(freq, 1e-4)
+    assert metrics.tremor_energy(x, 30.0) == pytest.approx(1e-4, rel=0.05)
+    assert metrics.noise_energy(x, 30.0) < 1e-6
+
+
+def test_noise_band_reads_a_sinusoid_above_13_hz():
+    x = sine(14.0, 2e-5)
+    assert metrics.noise_energy(x, 30.0) == pytest.approx(2e-5, rel=0.05)
+    assert metrics.tremor_energy(x, 30.0) < 1e-6
+
+
+def test_detrend_and_taper_keep_the_path_out_of_the_tremor_band():
+    task = scenario.load("squiggly")
+    t = np.arange(600) / 30.0 + 7.0  # a window in the middle of a lap, path moving
+    path = task.target(t)
+    tremor = sine(10.0, 5e-5)
+    assert metrics.tremor_energy(path, 30.0) < 0.1 * metrics.tremor_energy(path + tremor, 30.0)
+
+
+def apen_by_definition(x: np.ndarray, m: int, r: float) -> float:
+    """Pincus' definition written out with loops (test oracle)."""
+    n = len(x)
+
+    def phi(k: int) -> float:
+        templates = [x[i : i + k] for i in range(n - k + 1)]
+        total = 0.0
+        for a in templates:
+            count = sum(max(abs(a - b)) <= r for b in templates)
+            total += math.log(count / len(templates))
+        return total / len(templates)
+
+    return phi(m) - phi(m + 1)
+
+
+@pytest.mark.parametrize("kind", ["random", "sine", "sine_plus_noise"])
+def test_apen_matches_the_definition(kind):
+    rng = np.random.default_rng(0)
+    t = np.arange(300)
+    x = {
+        "random": rng.standard_normal(300),
+        "sine": np.sin(0.3 * t),
+        "sine_plus_noise": np.sin(0.3 * t) + 0.1 * rng.standard_normal(300),
+    }[kind]
+    expected = apen_by_definition(x, 2, 0.2 * np.std(x))
+    assert metrics.approximate_entropy(x) == pytest.approx(expected, abs=1e-12)
+
+
+def test_apen_orders_regular_below_random():
+    rng = np.random.default_rng(1)
+    assert metrics.approximate_entropy(np.sin(0.2 * np.arange(600))) < metrics.approximate_entropy(
+        rng.standard_normal(600)
+    )
+
+
+def test_rmse_is_the_mean_euclidean_distance():
+    a = np.zeros((4, 3))
+    b = np.tile([3.0, 4.0, 0.0], (4, 1))
+    assert metrics.rmse(a, b) == pytest.approx(5.0)

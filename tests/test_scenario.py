@@ -1,0 +1,127 @@
+"""Scenarios: built-ins, target motion, and validation of scenario files."""
+
+from __future__ import annotations
+
+import textwrap
+
+import numpy as np
+import pytest
+
+from skillsim import kinematics, scenario
+from skillsim.config import ConfigError, HandProfile
+
+BUILTINS = scenario.builtin_names()
+
+
+def test_the_required_scenarios_are_shipped():
+    assert {"squiggly", "circle", "figure8", "suturing", "needle_passing"} <= set(BUILTINS)
+
+
+@pytest.mark.parametrize("name", BUILTINS)
+def test_builtin_target_is_smooth_and_inside_the_workspace(name):
+    task = scenario.load(name)
+    t = np.arange(0, task.timing.duration_s, 1 / 30)
+    target = task.target(t)
+    assert kinematics.in_workspace(target).all()
+    speed = np.linalg.norm(np.diff(target, axis=0), axis=1) * 30
+    assert speed.max() < 0.1  # m/s: a hand-tracing speed
+    assert np.linalg.norm(target[0] - task.path_points(2)[0]) < 1e-6  # starts at the path start
+    jump = np.abs(np.diff(speed)).max() * 30
+    assert jump < 1.0  # m/s^2: no jumps in velocity
+
+
+def test_open_paths_go_back_and_forth_and_rest_at_the_ends():
+    task = scenario.load("squiggly")
+    lap = task.timing.duration_s / task.timing.laps
+    start, end = task.path_points(2)
+    ends = task.target(np.array([0.0, lap, 2 * lap, lap - 1e-3]))
+    np.testing.assert_allclose(ends[0], start, atol=1e-9)
+    np.testing.assert_allclose(ends[1], end, atol=1e-9)
+    np.testing.assert_allclose(ends[2], start, atol=1e-9)
+    assert np.linalg.norm(ends[3] - end) < 1e-7  # minimum jerk: at rest at the end
+
+
+def test_closed_paths_cruise_at_uniform_arc_length_speed():
+    task = scenario.load("circle")
+    t = np.arange(task.timing.ramp_s + 0.1, task.timing.duration_s, 1 / 30)
+    speed = np.linalg.norm(np.diff(task.target(t), axis=0), axis=1) * 30
+    assert speed.std() / speed.mean() < 1e-3
+    circumference = 2 * np.pi * task.path.radius
+    assert speed.mean() == pytest.approx(
+        circumference * task.timing.laps / task.timing.duration_s, rel=1e-2
+    )
+
+
+def test_target_extends_past_the_scenario_duration():
+    task = scenario.load("squiggly")
+    t = np.arange(0, 2 * task.timing.duration_s, 1 / 30)
+    assert np.isfinite(task.target(t)).all()
+
+
+def test_hand_overrides_are_applied():
+    task = scenario.load("squiggly")
+    assert task.hand(HandProfile()) == HandProfile()
+
+
+def write(tmp_path, text: str):
+    path = tmp_path / "task.toml"
+    path.write_text(textwrap.dedent(text))
+    return path
+
+
+GOOD = """
+    [scenario]
+    duration_s = 20.0
+    laps = 2
+    [path]
+    kind = "circle"
+    radius = 0.03
+    [placement]
+    center = [0.25, 0.0, -0.06]
+    [hand]
+    tremor_amp_m = 2e-4
+"""
+
+
+def test_a_user_scenario_file_loads(tmp_path):
+    task = scenario.load(write(tmp_path, GOOD))
+    assert task.name == "task"
+    assert task.timing.duration_s == 20.0
+    assert task.hand(HandProfile()).tremor_amp_m == 2e-4
+
+
+@pytest.mark.parametrize(
+    "edit, key",
+    [
+        (("radius = 0.03", "radius = 0.03\nradios = 1"), "radios"),
+        (("radius = 0.03", 'radius = "big"'), "path.radius"),
+        (("duration_s = 20.0", "duration_s = -5.0"), "duration_s"),
+        (("duration_s = 20.0", "duration_s = 0"), "duration_s"),
+        (("laps = 2", "laps = 2.5"), "scenario.laps"),
+        (('kind = "circle"', 'kind = "spiral"'), "path.kind"),
+        (("center = [0.25, 0.0, -0.06]", "center = [0.6, 0.0, -0.06]"), "placement.center"),
+        (("center = [0.25, 0.0, -0.06]", "center = [0.25, 0.0]"), "placement.center"),
+        (("radius = 0.03", "radius = 0.2"), "placement.center"),
+        (("tremor_amp_m = 2e-4", "tremor_amp_m = -1.0"), "hand.tremor_amp_m"),
+        (("tremor_amp_m = 2e-4", "tremor = 1.0"), "tremor"),
+        (("[hand]", "[hands]"), "hands"),
+        (("[scenario]", "[scenario"), "not valid TOML"),
+    ],
+)
+def test_bad_scenario_files_name_the_file_and_the_key(tmp_path, edit, key):
+    path = write(tmp_path, GOOD.replace(*edit))
+    with pytest.raises(ConfigError) as err:
+        scenario.load(path)
+    message = str(err.value)
+    assert str(path) in message and key in message
+    assert "\n" not in message
+
+
+def test_unknown_scenario_name_lists_the_builtins():
+    with pytest.raises(ConfigError, match="squiggly"):
+        scenario.load("no_such_task")
+
+
+def test_missing_scenario_file(tmp_path):
+    with pytest.raises(ConfigError, match="file not found"):
+        scenario.load(tmp_path / "absent.toml")

@@ -39,9 +39,12 @@ HAND_FLAGS: dict[str, tuple[str, float]] = {
 }
 
 
-def resolve_hand(base: HandProfile, overrides: dict[str, float | None]) -> HandProfile:
-    """``base`` with the command-line hand overrides applied (validated, errors name the flag)."""
-    for flag, value in overrides.items():
+def resolve_hand(
+    base: HandProfile, flags: dict[str, float | None], params: tuple[str, ...]
+) -> HandProfile:
+    """``base`` with the command-line hand overrides applied: the unit-converted shortcut
+    ``flags`` first, then ``--hand-param KEY=VALUE`` (SI). Errors name the flag."""
+    for flag, value in flags.items():
         if value is None:
             continue
         field, factor = HAND_FLAGS[flag]
@@ -49,7 +52,24 @@ def resolve_hand(base: HandProfile, overrides: dict[str, float | None]) -> HandP
             base = replace(base, "hand", **{field: value * factor})
         except ConfigError as exc:
             raise ConfigError(f"--{flag.replace('_', '-')} {value}: {exc}") from None
+    for param in params:
+        key, sep, text = param.partition("=")
+        try:
+            value = float(text)
+        except ValueError:
+            value = None
+        if not sep or value is None:
+            raise ConfigError(f"--hand-param {param!r}: expected KEY=NUMBER, e.g. jerk_amp_m=5e-4")
+        try:
+            base = replace(base, "hand", **{key.strip(): value})
+        except ConfigError as exc:
+            raise ConfigError(f"--hand-param {param!r}: {exc}") from None
     return base
+
+
+def sidecar(path: Path) -> Path:
+    """Where the resolved config of the recording ``path`` is saved: ``NAME.config.json``."""
+    return path.with_name(f"{path.stem}.config.json")
 
 
 def _progress_bar() -> Progress:
@@ -102,6 +122,8 @@ def _write_outputs(
         from skillsim import viz  # rerun is imported only when a recording is asked for
 
         viz.record(trace, record, resolved)
+        with atomic(sidecar(record)) as tmp:
+            tmp.write_text(json.dumps(resolved, indent=2) + "\n")
     if json_path is not None:
         with atomic(json_path) as tmp:
             tmp.write_text(json.dumps({**figures, "config": resolved}, indent=2) + "\n")
@@ -134,6 +156,13 @@ def cli() -> None:
 @click.option("--tremor-hz", type=float, help="Tremor centre frequency, Hz.")
 @click.option("--noise", type=float, help="High-frequency jitter RMS at the tip, mm.")
 @click.option("--delay", type=float, help="Visuomotor delay, s.")
+@click.option(
+    "--hand-param",
+    "hand_params",
+    multiple=True,
+    metavar="KEY=VALUE",
+    help="Set any hand parameter in SI units (a field of skillsim.config.HandProfile); repeatable.",
+)
 def run(
     scenario: str,
     hand: str,
@@ -143,15 +172,20 @@ def run(
     record: Path | None,
     json_path: Path | None,
     spawn: bool,
+    hand_params: tuple[str, ...],
     **hand_flags: float | None,
 ) -> None:
-    """Simulate one trial and print its figures."""
+    """Simulate one trial and print its figures.
+
+    With --record, the resolved config is also saved beside the recording as NAME.config.json.
+    """
     if record is not None:
         check_writable(record, "--record")
+        check_writable(sidecar(record), "--record")
     if json_path is not None:
         check_writable(json_path, "--json")
     task = scenario_mod.load(scenario)
-    profile = resolve_hand(task.hand(PROFILES[hand]), hand_flags)
+    profile = resolve_hand(task.hand(PROFILES[hand]), hand_flags, hand_params)
     config = SessionConfig(
         scenario=task,
         hand_name=hand,

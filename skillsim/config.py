@@ -224,6 +224,7 @@ class HandProfile:
     tremor_amp_m: float = 1.0e-4  # physiological tremor, RMS at the tip
     tremor_hz: float = 10.0  # centre frequency of the tremor band
     tremor_bandwidth_hz: float = 4.0  # width of the tremor band (default 8-12 Hz)
+    tremor_modulation: float = 0.3  # slow (0.05-0.3 Hz) variation of the tremor envelope, RMS
     noise_amp_m: float = 1.0e-5  # high-frequency jitter, RMS at the tip
     noise_low_hz: float = 13.0  # lower edge of the jitter band
     noise_high_hz: float = 45.0  # upper edge of the jitter band
@@ -238,6 +239,12 @@ class HandProfile:
         for name in ("tremor_amp_m", "noise_amp_m", "wander_amp_m", "jerk_amp_m"):
             value = getattr(self, name)
             require(0 <= value <= 0.01, name, "an RMS amplitude between 0 and 0.01 m", value)
+        require(
+            0 <= self.tremor_modulation <= 1,
+            "tremor_modulation",
+            "a fraction between 0 and 1",
+            self.tremor_modulation,
+        )
         require(0 <= self.delay_s <= 0.5, "delay_s", "a delay between 0 and 0.5 s", self.delay_s)
         require(
             0 <= self.feedforward_gain <= 1.5,

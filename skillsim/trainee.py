@@ -15,7 +15,8 @@ late, with time constant ``correction_time_s``. It is updated at the sample rate
 linearly over the physics steps in between.
 
 Involuntary motion is a force from the hand's muscles: physiological tremor (band-limited
-noise, default 8-12 Hz) and high-frequency jitter (default 13-45 Hz). Its spectrum is shaped so
+noise, default 8-12 Hz, with a slowly varying envelope) and high-frequency jitter (default
+13-45 Hz). Its spectrum is shaped so
 that on the free stylus it would cause the configured RMS displacement: F(w) = Z(w) D(w) with
 the mechanical impedance Z(w) = K - w^2 M + j w B of hand plus device.
 """
@@ -104,6 +105,19 @@ def band_limited(
     return spectrum / rms if rms > 0 else spectrum
 
 
+def modulate(
+    spectrum: np.ndarray, count: int, dt: float, depth: float, rng: np.random.Generator
+) -> np.ndarray:
+    """Give the signal with one-sided ``spectrum`` a slowly varying envelope (0.05-0.3 Hz,
+    RMS variation ``depth``) at the same overall RMS; returns the new one-sided spectrum."""
+    signal = np.fft.irfft(spectrum, n=count, axis=0)
+    slow = np.fft.irfft(band_limited(rng, count, dt, 0.05, 0.3), n=count, axis=0)[:, 0]
+    envelope = np.exp(depth * np.sqrt(3) * slow)  # unit-RMS over 3 axes -> one axis
+    modulated = signal * envelope[:, None]
+    modulated *= np.sqrt(np.mean(np.sum(signal**2, axis=1)) / np.mean(np.sum(modulated**2, axis=1)))
+    return np.fft.rfft(modulated, axis=0)
+
+
 def displacement_to_force(
     spectrum: np.ndarray, count: int, dt: float, mass: np.ndarray, damping: float, stiffness: float
 ) -> np.ndarray:
@@ -138,12 +152,14 @@ class Trainee:
         n_steps = n_samples * steps
         dt = self.sim.sim_dt
         involuntary = np.zeros((n_steps, 3))
-        for amp, (low, high) in (
-            (p.tremor_amp_m, p.tremor_band_hz),
-            (p.noise_amp_m, (p.noise_low_hz, p.noise_high_hz)),
+        for amp, (low, high), modulation in (
+            (p.tremor_amp_m, p.tremor_band_hz, p.tremor_modulation),
+            (p.noise_amp_m, (p.noise_low_hz, p.noise_high_hz), 0.0),
         ):
             if amp > 0:
                 spectrum = amp * band_limited(self.rng, n_steps, dt, low, high)
+                if modulation > 0:
+                    spectrum = modulate(spectrum, n_steps, dt, modulation, self.rng)
                 involuntary += displacement_to_force(
                     spectrum, n_steps, dt, self.apparent_mass, p.damping_ns_m, p.stiffness_n_m
                 )

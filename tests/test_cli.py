@@ -68,6 +68,24 @@ def test_hand_overrides_from_the_command_line_reach_the_config(tmp_path, capsys)
     )
 
 
+def test_any_hand_parameter_can_be_set_from_the_command_line(tmp_path, capsys):
+    path = tmp_path / "run.json"
+    args = ["run", "--duration", "2", "--hand-param", "jerk_amp_m=6e-4",
+            "--hand-param", "stiffness_n_m=200", "--json", str(path)]  # fmt: skip
+    assert run_cli(args, capsys)[0] == 0
+    hand = json.loads(path.read_text())["config"]["hand"]
+    assert (hand["jerk_amp_m"], hand["stiffness_n_m"]) == (6e-4, 200.0)
+
+
+def test_the_resolved_config_is_saved_beside_the_recording(tmp_path, capsys):
+    record = tmp_path / "trial.rrd"
+    args = ["run", "--duration", "2", "--hand", "left", "--seed", "5", "--record", str(record)]
+    assert run_cli(args, capsys)[0] == 0
+    saved = json.loads((tmp_path / "trial.config.json").read_text())
+    assert saved["hand_name"] == "left" and saved["seed"] == 5
+    assert saved["scenario"]["path"]["kind"] == "Squiggly"
+
+
 def entity_rows(path) -> dict[str, dict[bool, int]]:
     """Entity path -> {static: rows} from Rerun's own reader."""
     rows: dict[str, dict[bool, int]] = {}
@@ -110,7 +128,8 @@ def test_recording_has_the_documented_entities_and_one_row_per_sample(tmp_path, 
     for entity in static:
         assert rows[entity] == {True: 1}, entity
     assert (tmp_path / "run.rrd").stat().st_size > 0
-    assert list(tmp_path.iterdir()) == [path]  # no temporary files left behind
+    # the recording and its config, no temporary files left behind
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.config.json", "run.rrd"]
 
 
 def test_recording_passes_rerun_rrd_verify(tmp_path, capsys):
@@ -143,6 +162,9 @@ def bad_scenario(tmp_path) -> str:
         (["run", "--scenario", "BAD"], "path.radius"),
         (["run", "--tremor-amp", "-1"], "--tremor-amp"),
         (["run", "--delay", "3"], "--delay"),
+        (["run", "--hand-param", "tremor=1"], "unknown key 'tremor'"),
+        (["run", "--hand-param", "delay_s"], "KEY=NUMBER"),
+        (["run", "--hand-param", "mass_kg=-1"], "mass_kg"),
         (["run", "--duration", "0"], "--duration"),
         (["run", "--hand", "middle"], "--hand"),
         (["run", "--record", "NODIR/out.rrd"], "does not exist"),

@@ -9,7 +9,7 @@ import pytest
 
 from skillsim import metrics
 from skillsim.session import ForceCommand, GuidancePolicy, Session
-from skillsim.trainee import PROFILES, band_limited, displacement_to_force
+from skillsim.trainee import PROFILES, band_limited, displacement_to_force, modulate
 from tests.conftest import session_config
 
 
@@ -21,6 +21,20 @@ def test_band_limited_noise_has_unit_rms_and_stays_in_band():
     assert np.all(spectrum[(freqs < 8.0) | (freqs > 12.0)] == 0)
     signal = np.fft.irfft(spectrum, n=n, axis=0)
     assert np.sqrt(np.mean(np.sum(signal**2, axis=1))) == pytest.approx(1.0)
+
+
+def test_modulation_makes_the_envelope_vary_slowly_at_the_same_rms():
+    n, dt = 60000, 1e-3
+    spectrum = band_limited(np.random.default_rng(2), n, dt, 8.0, 12.0)
+
+    def window_rms(s: np.ndarray) -> np.ndarray:
+        x = np.fft.irfft(s, n=n, axis=0)
+        return np.sqrt(np.mean(np.sum(x.reshape(30, -1, 3) ** 2, axis=2), axis=1))  # 2 s windows
+
+    steady = window_rms(spectrum)
+    varying = window_rms(modulate(spectrum, n, dt, 0.6, np.random.default_rng(3)))
+    assert np.sqrt(np.mean(varying**2)) == pytest.approx(np.sqrt(np.mean(steady**2)), rel=1e-9)
+    assert varying.std() / varying.mean() > 2 * steady.std() / steady.mean()
 
 
 def test_displacement_to_force_inverts_a_mass_spring_damper():

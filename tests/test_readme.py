@@ -1,0 +1,25 @@
+"""The README's Python tour runs as written."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+README = Path(__file__).resolve().parent.parent / "README.md"
+
+
+def test_python_blocks_in_the_readme_run(capsys):
+    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
+    assert blocks
+    for block in blocks:
+        exec(compile(block, str(README), "exec"), {})
+    assert float(capsys.readouterr().out.strip().splitlines()[-1]) > 0
+
+
+def test_scenario_example_in_the_readme_loads(tmp_path):
+    from skillsim import scenario
+
+    (toml,) = re.findall(r"```toml\n(.*?)```", README.read_text(), flags=re.S)
+    path = tmp_path / "readme.toml"
+    path.write_text(toml)
+    assert scenario.load(path).path.radius == 0.03

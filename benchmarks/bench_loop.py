@@ -18,10 +18,23 @@ import time
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import mujoco
+import numpy as np
 
 from skillsim import scenario
-from skillsim.session import Session, SessionConfig
+from skillsim.session import GuidancePolicy, ImpedanceCommand, Session, SessionConfig
 from skillsim.trainee import PROFILES
+
+
+class HoldSpring(GuidancePolicy):
+    """A weak spring to a fixed point: exercises the servo path at every physics step."""
+
+    name = "spring"
+
+    def __init__(self, anchor: np.ndarray) -> None:
+        self.command_ = ImpedanceCommand(anchor, np.full(3, 20.0), np.full(3, 1.0))
+
+    def command(self, observation):
+        return self.command_
 
 
 def main() -> None:
@@ -38,6 +51,11 @@ def main() -> None:
         session = Session(config)
         setup.append(time.perf_counter() - started)
         loop.append(session.run().wall_seconds)
+
+    servo = []
+    for _ in range(args.repeats):
+        spring = HoldSpring(config.scenario.target(np.zeros(1))[0])
+        servo.append(Session(config, spring).run().wall_seconds)
 
     model, data = session.model, session.data
     bare, native = [], []
@@ -65,7 +83,9 @@ def main() -> None:
     print(f"{'real-time factor (loop only)':44s} {60.0 / med(loop):11.0f}x")
     print(f"{'real-time factor (incl. model build)':44s} {60.0 / (med(loop) + med(setup)):11.0f}x")
     print(f"{'session setup (compile, trainee signals)':44s} {1e3 * med(setup):10.1f} ms")
+    print(f"{'real-time factor with a servo-rate impedance':44s} {60.0 / med(servo):11.0f}x")
     print(f"{'our loop, per physics step':44s} {per_step['loop']:9.2f} us")
+    print(f"{'  with the servo evaluating an impedance':44s} {1e6 * med(servo) / steps:9.2f} us")
     print(f"{'bare mj_step Python loop, per step':44s} {per_step['bare']:9.2f} us")
     print(f"{'native mj_step(nstep=...), per step':44s} {per_step['native']:9.2f} us")
     print(f"{'ratio ours / bare mj_step loop':44s} {per_step['loop'] / per_step['bare']:11.2f}x")

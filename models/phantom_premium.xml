@@ -57,7 +57,8 @@
           <geom name="coupler_link" class="visual" fromto="0 0.012 0.0 0.17 0.012 0.0" size="0.003"/>
         </body>
         <body name="forearm" pos="0.209550 0 0" quat="0.70710678 0 0.70710678 0" gravcomp="1">
-          <joint name="elbow" range="-1.1344640 0.9599311"/>
+          <!-- relative angle q3 - q2: damping and friction of q3 live on the tendon -->
+          <joint name="elbow" range="-1.1344640 0.9599311" damping="0" frictionloss="0"/>
           <!-- body "a": the forearm; at elbow = 0 it is perpendicular to the upper arm -->
           <inertial pos="0.0524 0 0" mass="0.02622" diaginertia="5.7e-7 6.004e-5 6.029e-5"/>
           <geom name="forearm_link" class="visual" fromto="0 0 0 0.169545 0 0" size="0.005"/>

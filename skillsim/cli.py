@@ -7,6 +7,7 @@ Bad input ends with a one-line ``skillsim: error: ...`` on stderr and exit code 
 from __future__ import annotations
 
 import json
+import math
 import shutil
 import subprocess
 import sys
@@ -15,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import click
+import mujoco
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
@@ -22,6 +24,7 @@ from rich.table import Table
 from skillsim import scenario as scenario_mod
 from skillsim.config import ConfigError, HandProfile, SkillsimError, replace
 from skillsim.outputs import atomic, check_writable
+from skillsim.scenario import MAX_DURATION_S
 from skillsim.session import GUIDANCE, SessionConfig, SimulationDiverged, Trace, config_dict
 from skillsim.session import run as run_session
 from skillsim.session import summary as run_summary
@@ -129,6 +132,31 @@ def _write_outputs(
             tmp.write_text(json.dumps({**figures, "config": resolved}, indent=2) + "\n")
 
 
+def _check_duration(
+    ctx: click.Context, param: click.Parameter, value: float | None
+) -> float | None:
+    if value is not None and not (math.isfinite(value) and 1.0 <= value <= MAX_DURATION_S):
+        raise click.BadParameter(f"expected 1 to {MAX_DURATION_S:g} s, got {value!r}")
+    return value
+
+
+def _check_outputs(record: Path | None, json_path: Path | None) -> None:
+    """Fail before any work if an output cannot be written or two outputs share a file."""
+    named = {"--record": record, "--json": json_path}
+    if record is not None:
+        named["--record (its config)"] = sidecar(record)
+    paths = {k: p.resolve() for k, p in named.items() if p is not None}
+    for option, path in paths.items():
+        clash = [other for other, p in paths.items() if p == path and other != option]
+        if clash:
+            raise SkillsimError(f"{option} {named[option]}: the same file as {clash[0]}")
+    if record is not None:
+        check_writable(record, "--record")
+        check_writable(sidecar(record), "--record")
+    if json_path is not None:
+        check_writable(json_path, "--json")
+
+
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="skillsim")
 def cli() -> None:
@@ -143,8 +171,9 @@ def cli() -> None:
 @click.option("--guidance", type=click.Choice(sorted(GUIDANCE)), default="none", show_default=True)
 @click.option(
     "--duration",
-    type=click.FloatRange(min=0, min_open=True),
-    help="Simulated seconds [default: the scenario's].",
+    type=float,
+    callback=_check_duration,
+    help=f"Simulated seconds, 1 to {MAX_DURATION_S:g} [default: the scenario's].",
 )
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
 @click.option("--record", type=click.Path(path_type=Path), help="Write a Rerun recording (.rrd).")
@@ -179,11 +208,7 @@ def run(
 
     With --record, the resolved config is also saved beside the recording as NAME.config.json.
     """
-    if record is not None:
-        check_writable(record, "--record")
-        check_writable(sidecar(record), "--record")
-    if json_path is not None:
-        check_writable(json_path, "--json")
+    _check_outputs(record, json_path)
     task = scenario_mod.load(scenario)
     profile = resolve_hand(task.hand(PROFILES[hand]), hand_flags, hand_params)
     config = SessionConfig(
@@ -213,7 +238,11 @@ def run(
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Console entry point: maps every user error to one line and exit code 2."""
+    """Console entry point: maps every user error to one line and exit code 2 (a diverged
+    simulation: exit code 1)."""
+    # MuJoCo's own warnings (printed, and logged to MUJOCO_LOG.TXT in the working folder) are
+    # read from mjData.warning by the session instead
+    mujoco.set_mju_user_warning(lambda message: None)
     try:
         cli.main(args=argv, prog_name="skillsim", standalone_mode=False)
     except click.exceptions.Exit as exc:
@@ -224,6 +253,9 @@ def main(argv: list[str] | None = None) -> None:
     except click.ClickException as exc:
         click.echo(f"skillsim: error: {exc.format_message()}", err=True)
         sys.exit(2)
+    except SimulationDiverged as exc:
+        click.echo(f"skillsim: error: {exc}", err=True)
+        sys.exit(1)
     except SkillsimError as exc:
         click.echo(f"skillsim: error: {exc}", err=True)
         sys.exit(2)

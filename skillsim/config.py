@@ -88,6 +88,8 @@ def field_types(cls: type) -> dict[str, Any]:
 
 def check_keys(cls: type, data: Mapping[str, Any], where: str) -> dict[str, Any]:
     """Validate and coerce the keys of ``data`` against ``cls``'s fields (no construction)."""
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{where}: expected a table of keys, got {data!r}")
     types_ = field_types(cls)
     unknown = sorted(set(data) - set(types_))
     if unknown:
@@ -128,7 +130,7 @@ def load_toml(path: Path) -> dict[str, Any]:
             return tomllib.load(fh)
     except FileNotFoundError:
         raise ConfigError(f"{path}: file not found") from None
-    except tomllib.TOMLDecodeError as exc:
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{path}: not valid TOML ({exc})") from None
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read ({exc.strerror})") from None
@@ -206,6 +208,19 @@ class DeviceConfig:
         )
 
 
+#: Phantom mass felt at the tip (order of magnitude), kg: enters the hand's stability bound.
+DEVICE_MASS_KG = 0.1
+
+#: Physiological ranges of the hand's impedance (design.md §3: M ~ 0.55 kg, B ~ 6.5 N s/m,
+#: K ~ 135 N/m rising with grip) and of the correction time constant.
+HAND_RANGES: dict[str, tuple[float, float]] = {
+    "mass_kg": (0.05, 5.0),
+    "damping_ns_m": (0.5, 100.0),
+    "stiffness_n_m": (10.0, 2000.0),
+    "correction_time_s": (0.05, 5.0),
+}
+
+
 @dataclasses.dataclass(frozen=True)
 class HandProfile:
     """Synthetic trainee hand (design.md §3). Defaults: a healthy dominant (right) hand.
@@ -213,13 +228,18 @@ class HandProfile:
     The hand is an endpoint impedance (``mass_kg``, ``damping_ns_m``, ``stiffness_n_m``) that
     pulls the stylus toward the intended point. Displacement amplitudes are RMS of the 3-D
     displacement the involuntary force would cause on the free (unguided) stylus, in m.
+
+    Validation keeps the trainee's own feedback loop stable: a damping ratio of at least 0.15
+    and ``correction_time_s >= min_correction_time_s``. Jitter above 15 Hz is real motion of
+    the stylus and the 30 Hz encoder samples alias it (e.g. 20 Hz reads as 10 Hz); at the
+    default amplitudes it changes the measured tremor energy by about 1-2 %.
     """
 
     mass_kg: float = 0.55
     damping_ns_m: float = 6.5
     stiffness_n_m: float = 135.0
     delay_s: float = 0.15  # visuomotor feedback delay
-    correction_time_s: float = 0.35  # time constant of the visual error correction
+    correction_time_s: float = 0.45  # time constant of the visual error correction
     feedforward_gain: float = 0.9  # accuracy of the internal model of the limb (1 = perfect)
     tremor_amp_m: float = 1.0e-4  # physiological tremor, RMS at the tip
     tremor_hz: float = 10.0  # centre frequency of the tremor band
@@ -233,9 +253,9 @@ class HandProfile:
     jerk_amp_m: float = 3.0e-4  # irregular submovements (1-4 Hz) of the intended point, RMS
 
     def __post_init__(self) -> None:
-        for name in ("mass_kg", "damping_ns_m", "stiffness_n_m", "correction_time_s"):
+        for name, (low, high) in HAND_RANGES.items():
             value = getattr(self, name)
-            require(value > 0, name, "a positive number", value)
+            require(low <= value <= high, name, f"a value between {low:g} and {high:g}", value)
         for name in ("tremor_amp_m", "noise_amp_m", "wander_amp_m", "jerk_amp_m"):
             value = getattr(self, name)
             require(0 <= value <= 0.01, name, "an RMS amplitude between 0 and 0.01 m", value)
@@ -246,6 +266,21 @@ class HandProfile:
             self.tremor_modulation,
         )
         require(0 <= self.delay_s <= 0.5, "delay_s", "a delay between 0 and 0.5 s", self.delay_s)
+        critical = 2 * math.sqrt(self.stiffness_n_m * self.mass_kg)
+        require(
+            self.damping_ns_m >= 0.15 * critical - 1e-12,
+            "damping_ns_m",
+            f"a damping ratio of at least 0.15 (arms: 0.2-0.4), i.e. >= {0.15 * critical:.3g} "
+            "N s/m for this mass and stiffness",
+            self.damping_ns_m,
+        )
+        require(
+            self.correction_time_s >= self.min_correction_time_s - 1e-12,
+            "correction_time_s",
+            f"at least 1.5 delay_s + 2 (mass_kg + {DEVICE_MASS_KG}) / damping_ns_m = "
+            f"{self.min_correction_time_s:.3g} s (else the delayed visual correction oscillates)",
+            self.correction_time_s,
+        )
         require(
             0 <= self.feedforward_gain <= 1.5,
             "feedforward_gain",
@@ -276,6 +311,13 @@ class HandProfile:
             "0.05 < f <= 2 Hz",
             self.wander_high_hz,
         )
+
+    @property
+    def min_correction_time_s(self) -> float:
+        """Shortest stable correction time, s: the integral correction must be slower than the
+        visual delay (phase margin > 45 deg) plus the decay time 2 M / B of the hand's own
+        resonance (M including ~0.1 kg of device mass at the tip)."""
+        return 1.5 * self.delay_s + 2.0 * (self.mass_kg + DEVICE_MASS_KG) / self.damping_ns_m
 
     @property
     def tremor_band_hz(self) -> tuple[float, float]:

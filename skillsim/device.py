@@ -10,7 +10,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from skillsim.config import DeviceConfig
+from skillsim.config import DeviceConfig, SkillsimError
 from skillsim.kinematics import inverse, within_limits
 from skillsim.resources import model_path
 
@@ -48,7 +48,6 @@ class Device:
         self._qpos = np.array([model.joint(j).qposadr[0] for j in JOINTS])
         self._dof = np.array([model.joint(j).dofadr[0] for j in JOINTS])
         self._motors = np.array([model.actuator(a).id for a in MOTORS])
-        self.torque_limits = model.actuator_ctrlrange[self._motors, 1].copy()  # (3,) N m
         self._tip = model.site(TIP_SITE).id
         self._jacp = np.zeros((3, model.nv))
 
@@ -69,7 +68,7 @@ class Device:
         q = inverse(position)
         if not within_limits(q):
             mm = np.asarray(position) * 1e3
-            raise ValueError(f"tip position {mm.round(1)} mm is outside the device workspace")
+            raise SkillsimError(f"tip position {mm.round(1)} mm is outside the device workspace")
         self.set_joint_angles(q)
 
     def tip_position(self) -> np.ndarray:
@@ -100,8 +99,10 @@ class Device:
     def apply_force(self, force: np.ndarray) -> np.ndarray:
         """Command the Cartesian tip force ``force`` (3,) N through the motors, tau = J^T F.
 
-        |F| is saturated at ``config.max_force_n`` (direction kept) and the torques at the
-        motors' limits; returns the force actually commanded, (3,) N.
+        |F| is saturated at ``config.max_force_n`` (direction kept); returns that force, (3,) N.
+        This is the only writer of the motor commands: the motors' torque ranges alone would let
+        a box of torques through, i.e. more than 8.5 N in some directions. The ranges are sized
+        so that any |F| <= 8.5 N passes unclipped in every pose (tests/test_model.py).
         """
         force = np.asarray(force, dtype=float)
         magnitude = float(np.linalg.norm(force))
@@ -109,17 +110,11 @@ class Device:
             raise FloatingPointError(f"non-finite device force command {force}")
         if magnitude > self.config.max_force_n:
             force = force * (self.config.max_force_n / magnitude)
-        jac = self.jacobian()
-        torque = jac.T @ force
-        clipped = np.clip(torque, -self.torque_limits, self.torque_limits)
-        self.data.ctrl[self._motors] = clipped
-        if np.array_equal(clipped, torque):
-            return force
-        return np.linalg.solve(jac.T, clipped)
+        self.data.ctrl[self._motors] = self.jacobian().T @ force
+        return force
 
     def applied_force(self) -> np.ndarray:
-        """Tip force (3,) N that the motor torques currently produce, F = J^-T tau."""
-        torque = self.data.ctrl[self._motors]
-        if not torque.any():
-            return np.zeros(3)
+        """Tip force (3,) N that the motors' actual torques produce, F = J^-T tau (valid after
+        MuJoCo computed the actuator forces, e.g. after ``mj_forward``)."""
+        torque = self.data.actuator_force[self._motors]
         return np.linalg.solve(self.jacobian().T, torque)

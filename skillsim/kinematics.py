@@ -24,7 +24,6 @@ Q2_MINUS_Q3_MAX = np.radians(65.0)  # rad
 Q3_MINUS_Q2_MAX = np.radians(55.0)  # rad
 
 PEAK_FORCE_N = 8.5
-CONTINUOUS_FORCE_N = 1.4
 
 #: Datasheet workspace (381 W x 267 H x 191 D mm) as half-extents along the device x (depth),
 #: y (width) and z (height) axes, centred on ``WORKSPACE_CENTER``; m.

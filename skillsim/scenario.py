@@ -30,6 +30,23 @@ from skillsim.config import (
 )
 from skillsim.resources import scenarios_dir
 
+#: bounds that keep a path drawable by a hand on the Phantom
+MIN_SIZE_M, MAX_SIZE_M = 0.001, 0.4
+MAX_REPEATS = 50
+MAX_TARGET_SPEED_M_S = 0.5
+MAX_DURATION_S = 3600.0
+
+
+def require_length(key: str, value: float) -> None:
+    """A path size must lie between 1 mm and 0.4 m."""
+    require(
+        MIN_SIZE_M <= value <= MAX_SIZE_M,
+        key,
+        f"a length between {MIN_SIZE_M:g} and {MAX_SIZE_M:g} m",
+        value,
+    )
+
+
 # ---------------------------------------------------------------------------------------------
 # Path kinds: each maps u in [0, 1] to points (M, 3) in the path's local frame (m), centred.
 
@@ -44,9 +61,13 @@ class Squiggly:
     waves: float = 3.5
 
     def __post_init__(self) -> None:
-        require(self.length > 0, "length", "a positive length in m", self.length)
-        require(self.amplitude >= 0, "amplitude", "a non-negative length in m", self.amplitude)
-        require(self.waves > 0, "waves", "a positive number", self.waves)
+        require_length("length", self.length)
+        require(
+            0 <= self.amplitude <= 0.4, "amplitude", "a length between 0 and 0.4 m", self.amplitude
+        )
+        require(
+            0 < self.waves <= MAX_REPEATS, "waves", f"a number in (0, {MAX_REPEATS}]", self.waves
+        )
 
     def points(self, u: np.ndarray) -> np.ndarray:
         phase = 2 * np.pi * self.waves * u
@@ -63,7 +84,7 @@ class Circle:
     radius: float = 0.04  # m
 
     def __post_init__(self) -> None:
-        require(self.radius > 0, "radius", "a positive length in m", self.radius)
+        require_length("radius", self.radius)
 
     def points(self, u: np.ndarray) -> np.ndarray:
         a = 2 * np.pi * u
@@ -79,8 +100,8 @@ class Figure8:
     height: float = 0.06  # m
 
     def __post_init__(self) -> None:
-        require(self.width > 0, "width", "a positive length in m", self.width)
-        require(self.height > 0, "height", "a positive length in m", self.height)
+        require_length("width", self.width)
+        require_length("height", self.height)
 
     def points(self, u: np.ndarray) -> np.ndarray:
         a = 2 * np.pi * u
@@ -99,9 +120,14 @@ class Suturing:
     loops: int = 5
 
     def __post_init__(self) -> None:
-        require(self.length > 0, "length", "a positive length in m", self.length)
-        require(self.radius > 0, "radius", "a positive length in m", self.radius)
-        require(self.loops >= 1, "loops", "an integer >= 1", self.loops)
+        require_length("length", self.length)
+        require_length("radius", self.radius)
+        require(
+            1 <= self.loops <= MAX_REPEATS,
+            "loops",
+            f"an integer from 1 to {MAX_REPEATS}",
+            self.loops,
+        )
 
     def points(self, u: np.ndarray) -> np.ndarray:
         a = 2 * np.pi * self.loops * u
@@ -125,9 +151,11 @@ class NeedlePassing:
     arcs: int = 4
 
     def __post_init__(self) -> None:
-        require(self.length > 0, "length", "a positive length in m", self.length)
-        require(self.depth > 0, "depth", "a positive length in m", self.depth)
-        require(self.arcs >= 1, "arcs", "an integer >= 1", self.arcs)
+        require_length("length", self.length)
+        require_length("depth", self.depth)
+        require(
+            1 <= self.arcs <= MAX_REPEATS, "arcs", f"an integer from 1 to {MAX_REPEATS}", self.arcs
+        )
 
     def points(self, u: np.ndarray) -> np.ndarray:
         a = 2 * np.pi * self.arcs * u
@@ -175,8 +203,15 @@ class Timing:
     ramp_s: float = 1.5
 
     def __post_init__(self) -> None:
-        require(self.duration_s > 0, "duration_s", "a positive duration in s", self.duration_s)
-        require(self.laps >= 1, "laps", "an integer >= 1", self.laps)
+        require(
+            1.0 <= self.duration_s <= MAX_DURATION_S,
+            "duration_s",
+            f"a duration between 1 and {MAX_DURATION_S:g} s",
+            self.duration_s,
+        )
+        require(
+            1 <= self.laps <= MAX_REPEATS, "laps", f"an integer from 1 to {MAX_REPEATS}", self.laps
+        )
         require(
             0 <= self.ramp_s <= self.duration_s / self.laps,
             "ramp_s",
@@ -203,10 +238,19 @@ class Scenario:
         if not inside.all():
             bad = points[np.argmin(inside)] * 1e3
             raise ConfigError(
-                f"{self.source}: placement.center: the path leaves the device workspace at "
-                f"({bad[0]:.1f}, {bad[1]:.1f}, {bad[2]:.1f}) mm; expected every point inside "
+                f"{self.source}: path / placement.center: the path leaves the device workspace "
+                f"at ({bad[0]:.1f}, {bad[1]:.1f}, {bad[2]:.1f}) mm; expected every point inside "
                 "the 191 x 381 x 267 mm box and reachable within the joint limits "
-                "(move the centre or shrink the path)"
+                "(move placement.center or shrink the path)"
+            )
+        lap = self.timing.duration_s / self.timing.laps
+        times = np.linspace(0.0, min(2 * lap, self.timing.duration_s), 4001)
+        speed = np.linalg.norm(np.diff(self.target(times), axis=0), axis=1) / np.diff(times)
+        if speed.max() > MAX_TARGET_SPEED_M_S:
+            raise ConfigError(
+                f"{self.source}: scenario.duration_s: the target would move at up to "
+                f"{speed.max():.2f} m/s; expected at most {MAX_TARGET_SPEED_M_S} m/s "
+                "(lengthen duration_s, reduce laps or shrink the path)"
             )
 
     @property
@@ -257,6 +301,9 @@ class Scenario:
 
 def _parse(data: Mapping[str, Any], source: str, default_name: str) -> Scenario:
     tables = {"scenario", "path", "placement", "hand"}
+    for table in sorted(tables & set(data)):
+        if not isinstance(data[table], Mapping):
+            raise ConfigError(f"{source}: [{table}]: expected a table, got {data[table]!r}")
     unknown = sorted(set(data) - tables)
     if unknown:
         raise ConfigError(
@@ -271,7 +318,7 @@ def _parse(data: Mapping[str, Any], source: str, default_name: str) -> Scenario:
     timing = build(Timing, head, f"{source}: scenario")
     path_table = dict(data.get("path", {}))
     kind = path_table.pop("kind", None)
-    if kind not in PATH_KINDS:
+    if not isinstance(kind, str) or kind not in PATH_KINDS:
         raise ConfigError(
             f"{source}: path.kind: expected one of {', '.join(PATH_KINDS)}, got {kind!r}"
         )

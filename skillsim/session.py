@@ -8,12 +8,14 @@ Two rates, as on a real haptic device:
   reading (a held force, or an impedance: reference point, stiffness, damping), adds the
   policy's own servo-rate law if it has one, and the physics steps.
 
-With no guidance the device outputs nothing and the physics runs in native batches.
+With no guidance (or a zero force and no servo-rate law) the device outputs nothing and the
+loop only feeds the hand's commands to ``mj_step``.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from collections.abc import Callable
 from typing import Any
@@ -22,12 +24,14 @@ import mujoco
 import numpy as np
 
 from skillsim import metrics, trainee
-from skillsim.config import DeviceConfig, HandProfile, SimConfig, SkillsimError, to_dict
+from skillsim.config import DeviceConfig, HandProfile, SimConfig, SkillsimError, require, to_dict
 from skillsim.device import ORIGIN_SITE, TIP_SITE, Device, load_spec
-from skillsim.scenario import Scenario
+from skillsim.scenario import MAX_DURATION_S, Scenario
 
 #: a joint faster than this (rad/s) means the loop has gone unstable
 MAX_JOINT_SPEED = 100.0
+#: the stylus this far off the target (m) means the trainee's feedback loop has gone unstable
+MAX_TRACKING_ERROR_M = 0.15
 
 
 class SimulationDiverged(SkillsimError):
@@ -118,6 +122,18 @@ class SessionConfig:
     guidance: str = "none"
     seed: int = 0
     duration_s: float | None = None  # None: the scenario's duration
+
+    def __post_init__(self) -> None:
+        if self.duration_s is not None:
+            require(
+                math.isfinite(self.duration_s) and 1.0 <= self.duration_s <= MAX_DURATION_S,
+                "duration_s",
+                f"a duration between 1 and {MAX_DURATION_S:g} s",
+                self.duration_s,
+            )
+        require(
+            self.guidance in GUIDANCE, "guidance", f"one of {', '.join(GUIDANCE)}", self.guidance
+        )
 
     @property
     def sim_seconds(self) -> float:
@@ -244,6 +260,10 @@ class Session:
         self._hand_ctrl[:] = self.targets[0]
         self._velocity = np.zeros(3)
         self._last_encoder: np.ndarray | None = None
+        #: one-pole low-pass on the differentiated encoder, per physics step
+        self._velocity_alpha = 1.0 - np.exp(
+            -2 * np.pi * config.device.velocity_cutoff_hz * config.sim.sim_dt
+        )
 
     def apparent_mass(self) -> np.ndarray:
         """Mass (3, 3) kg felt at the tip in the current pose: (J M^-1 J^T)^-1, hand included."""
@@ -256,7 +276,7 @@ class Session:
     def run(self, progress: Callable[[int, int], None] | None = None) -> Trace:
         """Simulate the whole trial; ``progress(done, total)`` is called every 30 samples."""
         cfg, m, d = self.config, self.model, self.data
-        n, steps, dt = cfg.n_samples, cfg.sim.steps_per_sample, cfg.sim.sim_dt
+        n, steps = cfg.n_samples, cfg.sim.steps_per_sample
         trace = Trace(
             config=cfg,
             time=np.arange(n) * cfg.sim.sample_dt,
@@ -269,7 +289,9 @@ class Session:
         self.policy.reset(self)
         started = time.perf_counter()
         peak = 0.0
+        device_active = True  # motor torques may be non-zero
         for i in range(n):
+            mujoco.mj_forward(m, d)  # kinematics and forces of the state at this sample
             trace.measured[i] = self.device.read_encoder()
             trace.true[i] = self.device.tip_position()
             trace.intent[i] = self.trainee.intent
@@ -277,20 +299,21 @@ class Session:
             trace.joint_angles[i] = self.device.joint_angles()
             command = self.policy.command(Observation(i, trace.time[i], trace.measured[: i + 1]))
             hand = self.trainee.hand_commands(i, trace.true[i])
-            if (
-                isinstance(command, ForceCommand)
-                and not command.force.any()
-                and not (self.policy.servo_rate)
-            ):
-                self.device.apply_force(np.zeros(3))
+            idle = isinstance(command, ForceCommand) and not command.force.any()
+            if idle and not self.policy.servo_rate:
+                if device_active:
+                    self.device.apply_force(np.zeros(3))
+                    device_active = False
                 self._last_encoder = None  # the velocity filter restarts with the next servo law
                 for k in range(steps):
                     hand_ctrl[:] = hand[k]
                     mujoco.mj_step(m, d)
             else:
+                device_active = True
                 total = np.zeros(3)
                 for k in range(steps):
-                    force = self._servo(command, d.time, dt)
+                    mujoco.mj_step1(m, d)  # positions and velocities of this step, fresh
+                    force = self._servo(command, d.time)
                     try:
                         applied = self.device.apply_force(force)
                     except FloatingPointError as exc:
@@ -298,12 +321,23 @@ class Session:
                     total += applied
                     peak = max(peak, float(np.linalg.norm(applied)))
                     hand_ctrl[:] = hand[k]
-                    mujoco.mj_step(m, d)
+                    mujoco.mj_step2(m, d)
                 trace.device_force[i] = total / steps
+            if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
+                raise self._diverged(trace, i, started, "MuJoCo reported an unstable acceleration")
             if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
                 raise self._diverged(trace, i, started, "non-finite joint state")
             if np.abs(d.qvel).max() > MAX_JOINT_SPEED:
                 raise self._diverged(trace, i, started, "joint speed above 100 rad/s")
+            if np.linalg.norm(trace.true[i] - trace.target[i]) > MAX_TRACKING_ERROR_M:
+                raise self._diverged(
+                    trace,
+                    i,
+                    started,
+                    "the stylus is more than 150 mm off the target: the trainee's visual feedback "
+                    "loop is unstable for these hand parameters (a soft or heavy hand needs a "
+                    "longer correction_time_s)",
+                )
             if progress is not None and (i + 1) % 30 == 0:
                 progress(i + 1, n)
         trace.peak_force_n = peak
@@ -319,19 +353,19 @@ class Session:
         trace.wall_seconds = time.perf_counter() - started
         return SimulationDiverged(
             f"simulation diverged at t = {trace.time[index]:.3f} s with guidance "
-            f"{self.config.guidance!r} ({reason}); the samples before it are kept",
+            f"{self.config.guidance!r}, hand {self.config.hand_name!r} ({reason}); "
+            "the samples before it are kept",
             trace.truncated(index + 1),
         )
 
-    def _servo(self, command: ServoCommand, t: float, dt: float) -> np.ndarray:
+    def _servo(self, command: ServoCommand, t: float) -> np.ndarray:
         """The servo law at one physics step: command evaluated on the encoder, (3,) N."""
         encoder = self.device.read_encoder()
         if self._last_encoder is None:
             self._velocity = np.zeros(3)
         else:
-            alpha = 1.0 - np.exp(-2 * np.pi * self.config.device.velocity_cutoff_hz * dt)
-            raw = (encoder - self._last_encoder) / dt
-            self._velocity = self._velocity + alpha * (raw - self._velocity)
+            raw = (encoder - self._last_encoder) / self.config.sim.sim_dt
+            self._velocity = self._velocity + self._velocity_alpha * (raw - self._velocity)
         self._last_encoder = encoder
         if isinstance(command, ImpedanceCommand):
             force = command.stiffness * (command.reference - encoder) - command.damping * (

@@ -37,6 +37,7 @@ PROFILES: dict[str, HandProfile] = {
     "right": HandProfile(),
     "left": HandProfile(
         delay_s=0.19,
+        correction_time_s=0.5,
         feedforward_gain=0.8,
         tremor_amp_m=1.3e-4,
         noise_amp_m=1.5e-5,
@@ -53,6 +54,7 @@ PROFILES: dict[str, HandProfile] = {
     ),
     "novice": HandProfile(
         delay_s=0.2,
+        correction_time_s=0.55,
         feedforward_gain=0.7,
         tremor_amp_m=1.7e-4,
         noise_amp_m=2.0e-5,

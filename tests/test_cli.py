@@ -127,7 +127,8 @@ def test_recording_has_the_documented_entities_and_one_row_per_sample(tmp_path, 
     ]
     for entity in static:
         assert rows[entity] == {True: 1}, entity
-    assert (tmp_path / "run.rrd").stat().st_size > 0
+    (blueprint,) = RrdReader(str(path)).blueprints()
+    assert blueprint.kind == "blueprint" and blueprint.application_id == "skillsim"
     # the recording and its config, no temporary files left behind
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.config.json", "run.rrd"]
 
@@ -166,6 +167,14 @@ def bad_scenario(tmp_path) -> str:
         (["run", "--hand-param", "delay_s"], "KEY=NUMBER"),
         (["run", "--hand-param", "mass_kg=-1"], "mass_kg"),
         (["run", "--duration", "0"], "--duration"),
+        (["run", "--duration", "nan"], "--duration"),
+        (["run", "--duration", "inf"], "--duration"),
+        (["run", "--duration", "0.5"], "--duration"),
+        (["run", "--duration", "1e12"], "--duration"),
+        (["run", "--record", "SAME.rrd", "--json", "SAME.rrd"], "the same file"),
+        (["run", "--record", "SAME.rrd", "--json", "SAME.config.json"], "the same file"),
+        (["run", "--hand-param", "stiffness_n_m=1e7"], "stiffness_n_m"),
+        (["run", "--hand-param", "correction_time_s=0.1"], "correction_time_s"),
         (["run", "--hand", "middle"], "--hand"),
         (["run", "--record", "NODIR/out.rrd"], "does not exist"),
         (["run", "--json", "FILE/out.json"], "--json"),
@@ -179,6 +188,8 @@ def test_bad_input_gives_one_line_exit_2_and_no_output(tmp_path, capsys, args, n
         "NODIR/out.rrd": str(tmp_path / "nodir" / "out.rrd"),
         "FILE/out.json": str(tmp_path / "file" / "out.json"),
         "TMP": str(tmp_path),
+        "SAME.rrd": str(tmp_path / "same.rrd"),
+        "SAME.config.json": str(tmp_path / "same.config.json"),
     }
     args = [substitutions.get(a, a) for a in args]
     before = sorted(p.name for p in tmp_path.iterdir())

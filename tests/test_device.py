@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from skillsim import kinematics
-from skillsim.config import ConfigError, DeviceConfig
+from skillsim.config import ConfigError, DeviceConfig, SkillsimError
 from skillsim.device import Device
 from skillsim.resources import model_path
 from tests.test_model import random_valid_angles
@@ -30,6 +30,7 @@ def test_peak_force_is_reached_in_every_pose_and_direction():
         device.set_joint_angles(q)
         applied = device.apply_force(8.5 * u)
         np.testing.assert_allclose(applied, 8.5 * u, atol=1e-9)
+        mujoco.mj_forward(device.model, device.data)  # MuJoCo clamps to the motor ranges here
         np.testing.assert_allclose(device.applied_force(), 8.5 * u, atol=1e-6)
 
 
@@ -41,6 +42,7 @@ def test_force_is_never_above_the_limit(limit):
         device.set_joint_angles(q)
         applied = device.apply_force(rng.uniform(0, 500) * u)
         assert np.linalg.norm(applied) <= limit + 1e-9
+        mujoco.mj_forward(device.model, device.data)
         assert np.linalg.norm(device.applied_force()) <= limit + 1e-6
         # saturation keeps the direction
         assert np.dot(applied, u) == pytest.approx(np.linalg.norm(applied))
@@ -83,7 +85,7 @@ def test_encoder_quantises_and_adds_noise():
 
 
 def test_place_tip_outside_the_workspace_is_refused():
-    with pytest.raises(ValueError, match="outside the device workspace"):
+    with pytest.raises(SkillsimError, match="outside the device workspace"):
         make_device().place_tip(np.array([0.0, 0.0, 0.5]))
 
 
@@ -93,3 +95,17 @@ def test_place_tip_outside_the_workspace_is_refused():
 def test_device_config_rejects_values_beyond_the_hardware(field, value):
     with pytest.raises(ConfigError, match=field):
         DeviceConfig(**{field: value})
+
+
+def test_tip_velocity_is_the_time_derivative_of_the_tip_position():
+    device = make_device()
+    m, d = device.model, device.data
+    device.place_tip(kinematics.WORKSPACE_CENTER)
+    d.qvel[:] = [0.3, -0.2, 0.5]
+    mujoco.mj_forward(m, d)
+    velocity = device.tip_velocity()
+    before = device.tip_position()
+    dt = 1e-7
+    mujoco.mj_integratePos(m, d.qpos, d.qvel, dt)
+    mujoco.mj_kinematics(m, d)
+    np.testing.assert_allclose((device.tip_position() - before) / dt, velocity, rtol=1e-5)

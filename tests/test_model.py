@@ -69,9 +69,10 @@ def test_everything_is_named(model):
         names = [getattr(model, kind)(i).name for i in range(count)]
         named = names[1:] if kind == "body" else names  # body 0 is MuJoCo's world
         assert all(named), f"unnamed {kind}"
-    for name in (*JOINTS, *MOTORS):
-        assert model.joint(name) if name in JOINTS else model.actuator(name)
-    assert model.site(TIP_SITE) and model.site(ORIGIN_SITE)
+    # the names the code reads resolve (MuJoCo raises KeyError on an unknown name)
+    assert [model.joint(j).name for j in JOINTS] == list(JOINTS)
+    assert [model.actuator(a).name for a in MOTORS] == list(MOTORS)
+    assert [model.site(s).name for s in (TIP_SITE, ORIGIN_SITE)] == [TIP_SITE, ORIGIN_SITE]
 
 
 def test_home_keyframe_puts_the_tip_at_the_workspace_centre(model):

@@ -58,11 +58,6 @@ def test_target_extends_past_the_scenario_duration():
     assert np.isfinite(task.target(t)).all()
 
 
-def test_hand_overrides_are_applied():
-    task = scenario.load("squiggly")
-    assert task.hand(HandProfile()) == HandProfile()
-
-
 def write(tmp_path, text: str):
     path = tmp_path / "task.toml"
     path.write_text(textwrap.dedent(text))
@@ -106,6 +101,15 @@ def test_a_user_scenario_file_loads(tmp_path):
         (("tremor_amp_m = 2e-4", "tremor = 1.0"), "tremor"),
         (("[hand]", "[hands]"), "hands"),
         (("[scenario]", "[scenario"), "not valid TOML"),
+        (("radius = 0.03", "radius = 1e-300"), "path.radius"),
+        (('kind = "circle"', 'kind = ["circle"]'), "path.kind"),
+        (("duration_s = 20.0", "duration_s = 0.5"), "duration_s"),
+        (("duration_s = 20.0", "duration_s = inf"), "duration_s"),
+        (("laps = 2", "laps = 100000"), "laps"),
+        (
+            ("duration_s = 20.0\n    laps = 2", "duration_s = 1.0\n    laps = 3\n    ramp_s = 0.0"),
+            "scenario.duration_s",  # the target would move at 0.57 m/s
+        ),
     ],
 )
 def test_bad_scenario_files_name_the_file_and_the_key(tmp_path, edit, key):
@@ -115,6 +119,20 @@ def test_bad_scenario_files_name_the_file_and_the_key(tmp_path, edit, key):
     message = str(err.value)
     assert str(path) in message and key in message
     assert "\n" not in message
+
+
+@pytest.mark.parametrize("table", ["scenario", "path", "placement", "hand"])
+def test_a_table_given_as_a_value_is_refused(tmp_path, table):
+    path = write(tmp_path, f"{table} = 3\n" + GOOD.replace(f"[{table}]", f"[{table}_unused]"))
+    with pytest.raises(ConfigError, match=rf"\[{table}\]: expected a table"):
+        scenario.load(path)
+
+
+def test_a_file_that_is_not_text_is_refused(tmp_path):
+    path = tmp_path / "binary.toml"
+    path.write_bytes(b"\xff\xfe\x00garbage")
+    with pytest.raises(ConfigError, match="not valid TOML"):
+        scenario.load(path)
 
 
 def test_unknown_scenario_name_lists_the_builtins():

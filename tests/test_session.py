@@ -2,9 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
+from skillsim import kinematics
+from skillsim.config import HandProfile
 from skillsim.session import (
     ForceCommand,
     GuidancePolicy,
@@ -49,8 +53,41 @@ def test_same_seed_same_trace_and_another_seed_another():
 def test_left_hand_shakes_more_and_tracks_worse_than_right(seed):
     right = summary(Session(session_config(hand="right", seed=seed, duration=None)).run())
     left = summary(Session(session_config(hand="left", seed=seed, duration=None)).run())
-    assert left["tremor_energy"] > right["tremor_energy"]
+    # about 30 % more tremor at the tip (design.md §3), measured on the encoder
+    assert left["tremor_energy"] / right["tremor_energy"] == pytest.approx(1.3, abs=0.15)
     assert left["tracking_rmse_mm"] > right["tracking_rmse_mm"]
+
+
+def test_profiles_rank_expert_right_left_novice():
+    figures = {
+        hand: summary(Session(session_config(hand=hand, seed=2, duration=30.0)).run())
+        for hand in ("expert", "right", "left", "novice")
+    }
+    for measure in ("tremor_energy", "tracking_rmse_mm"):
+        values = [figures[h][measure] for h in ("expert", "right", "left", "novice")]
+        assert values == sorted(values), measure
+
+
+def test_true_position_and_joint_angles_describe_the_same_sample():
+    trace = Session(session_config(duration=2.0)).run()
+    np.testing.assert_allclose(kinematics.forward(trace.joint_angles), trace.true, atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    "hand",
+    [
+        # corners of the allowed parameter space, each at its shortest allowed correction time
+        dict(delay_s=0.5, stiffness_n_m=10.0, mass_kg=5.0, damping_ns_m=14.2),
+        dict(delay_s=0.0, stiffness_n_m=2000.0, mass_kg=5.0, damping_ns_m=30.0),
+        dict(delay_s=0.0, stiffness_n_m=2000.0, mass_kg=0.05, damping_ns_m=3.0),
+        dict(delay_s=0.5, stiffness_n_m=135.0, mass_kg=0.55, damping_ns_m=6.5),
+    ],
+)
+def test_every_allowed_hand_keeps_a_stable_feedback_loop(hand):
+    profile = HandProfile(**hand, correction_time_s=5.0, feedforward_gain=1.5)
+    profile = dataclasses.replace(profile, correction_time_s=profile.min_correction_time_s)
+    config = dataclasses.replace(session_config(duration=30.0), hand=profile)
+    assert summary(Session(config).run())["tracking_rmse_mm"] < 15.0
 
 
 def test_profiles_differ_as_documented():
@@ -85,6 +122,24 @@ def test_impedance_command_is_evaluated_at_the_servo_rate():
     pull = np.einsum("ij,ij->i", held.device_force[1:], anchor - held.true[1:])
     assert np.mean(pull > 0) > 0.9
     assert held.peak_force_n <= 8.5 + 1e-9
+
+
+def test_damping_command_opposes_the_measured_velocity():
+    config = session_config(duration=6.0)
+    viscous = ImpedanceCommand(np.zeros(3), np.zeros(3), np.full(3, 20.0))
+    trace = Session(config, Constant(viscous)).run()
+    velocity = np.gradient(trace.true, 1 / 30, axis=0)
+    moving = np.linalg.norm(velocity, axis=1) > 0.01
+    # F = -B v on the filtered encoder velocity: anti-parallel and about B |v|
+    cosine = np.einsum("ij,ij->i", trace.device_force, velocity) / (
+        np.linalg.norm(trace.device_force, axis=1) * np.linalg.norm(velocity, axis=1)
+    )
+    assert np.median(cosine[moving]) < -0.95
+    ratio = (
+        np.linalg.norm(trace.device_force, axis=1)[moving]
+        / np.linalg.norm(velocity, axis=1)[moving]
+    )
+    assert np.median(ratio) == pytest.approx(20.0, rel=0.15)
 
 
 def test_device_force_never_exceeds_the_limit_whatever_the_policy_asks():

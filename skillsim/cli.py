@@ -6,6 +6,7 @@ Bad input ends with a one-line ``skillsim: error: ...`` on stderr and exit code 
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import shutil
@@ -17,12 +18,13 @@ from typing import Any
 
 import click
 import mujoco
+import numpy as np
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
 from skillsim import scenario as scenario_mod
-from skillsim.config import ConfigError, HandProfile, SkillsimError, replace
+from skillsim.config import ConfigError, HandProfile, SkillsimError, replace, to_dict
 from skillsim.outputs import atomic, check_writable
 from skillsim.scenario import MAX_DURATION_S
 from skillsim.session import GUIDANCE, SessionConfig, SimulationDiverged, Trace, config_dict
@@ -235,6 +237,316 @@ def run(
         stderr.print(f"recording: {record}")
         if spawn:
             _spawn_viewer(record)
+
+
+def _progress(label: str, unit: str) -> Progress:
+    return Progress(
+        TextColumn(f"[bold]{label}"),
+        BarColumn(),
+        TextColumn(f"{{task.completed}}/{{task.total}} {unit}"),
+        TextColumn("{task.fields[status]}"),
+        TimeRemainingColumn(),
+        console=stderr,
+        transient=True,
+    )
+
+
+def _synthetic_trials(
+    seed: int, subjects: int, test_subjects: int, workers: int, use_cache: bool
+) -> dict[str, list]:
+    """Train / validation / test cohorts of the default synthetic data set (subjects per
+    class; the validation cohort is a sixth of the training one, at least 4)."""
+    from skillsim import cohort
+
+    sizes = {"train": subjects, "val": max(4, subjects // 6), "test": test_subjects}
+    out = {}
+    for split, count in sizes.items():
+        config = cohort.CohortConfig(subjects_per_class=count, seed=seed, split=split)
+        with _progress(f"simulating {split} cohort", "trials") as bar:
+            job = bar.add_task(split, total=count * 2 * len(config.tasks), status="")
+            out[split] = cohort.generate(
+                config,
+                workers=workers,
+                use_cache=use_cache,
+                progress=lambda done, _, job=job: bar.update(job, completed=done),
+            )
+        out[f"{split}_config"] = config
+    return out
+
+
+def _describe(trials: list, config: Any = None) -> dict[str, Any]:
+    from skillsim.skillnet.model import EXPERT
+
+    labels = {t.subject: t.label for t in trials}
+    return {
+        "subjects": len(labels),
+        "experts": sum(1 for v in labels.values() if v == EXPERT),
+        "novices": sum(1 for v in labels.values() if v != EXPERT),
+        "trials": len(trials),
+        "tasks": sorted({t.task for t in trials}),
+        **({"cohort": to_dict(config)} if config is not None else {}),
+    }
+
+
+@cli.command()
+@click.option(
+    "--data",
+    "data_spec",
+    default="synthetic",
+    show_default=True,
+    help="'synthetic' or 'jigsaws:PATH' (a JIGSAWS task folder or their parent).",
+)
+@click.option(
+    "--split",
+    type=click.Choice(["louo", "loso"]),
+    default="louo",
+    show_default=True,
+    help="JIGSAWS evaluation: Leave One User Out or Leave One SuperTrial Out.",
+)
+@click.option(
+    "--out",
+    type=click.Path(path_type=Path),
+    default=Path("skillnet-run"),
+    show_default=True,
+    help="Folder for skillnet.safetensors and skillnet.json.",
+)
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
+@click.option(
+    "--epochs", type=click.IntRange(min=1, max=1000), help="Maximum epochs [default: 40]."
+)
+@click.option(
+    "--subjects",
+    type=click.IntRange(min=4, max=2000),
+    default=150,
+    show_default=True,
+    help="Synthetic training subjects per class.",
+)
+@click.option(
+    "--test-subjects",
+    type=click.IntRange(min=1, max=2000),
+    default=100,
+    show_default=True,
+    help="Held-out synthetic subjects per class (seeds never used in training).",
+)
+@click.option(
+    "--workers",
+    type=click.IntRange(min=1, max=64),
+    default=2,
+    show_default=True,
+    help="Processes simulating the synthetic cohort.",
+)
+@click.option("--report", is_flag=True, help="Print the reference classifier beside SkillNet.")
+@click.option("--no-cache", is_flag=True, help="Regenerate the synthetic cohort.")
+def train(
+    data_spec: str,
+    split: str,
+    out: Path,
+    seed: int,
+    epochs: int | None,
+    subjects: int,
+    test_subjects: int,
+    workers: int,
+    report: bool,
+    no_cache: bool,
+) -> None:
+    """Train SkillNet and write a checkpoint with its JSON."""
+    from skillsim.skillnet import train as training
+    from skillsim.skillnet.data import loso_folds, louo_folds, read_jigsaws
+
+    if out.exists() and not out.is_dir():
+        raise SkillsimError(f"--out {out}: is a file; expected a folder")
+    if not out.parent.is_dir():
+        raise SkillsimError(f"--out {out}: folder {out.parent} does not exist")
+    out.mkdir(exist_ok=True)
+    check_writable(out / "skillnet.safetensors", "--out")
+    config = training.TrainConfig(seed=seed, **({"epochs": epochs} if epochs else {}))
+    if data_spec == "synthetic":
+        sets = _synthetic_trials(seed, subjects, test_subjects, workers, not no_cache)
+        train_set, val_set, test_set = sets["train"], sets["val"], sets["test"]
+        description = {
+            "source": "synthetic",
+            "train": _describe(train_set, sets["train_config"]),
+            "validation": _describe(val_set, sets["val_config"]),
+            "test": _describe(test_set, sets["test_config"]),
+        }
+        folds = None
+    elif data_spec.startswith("jigsaws:"):
+        trials = read_jigsaws(Path(data_spec.removeprefix("jigsaws:")))
+        folds = (louo_folds if split == "louo" else loso_folds)(trials)
+        group = "users" if split == "louo" else "supertrials"
+        if len(folds) < 3:
+            raise SkillsimError(
+                f"--data {data_spec}: {split.upper()} needs at least 3 {group} (one to test, "
+                f"one to validate, the rest to train), found {len(folds)}"
+            )
+        description = {"source": data_spec, "split": split, "all": _describe(trials)}
+    else:
+        raise SkillsimError(f"--data {data_spec!r}: expected 'synthetic' or 'jigsaws:PATH'")
+
+    def fit(train_trials: list, val_trials: list, label: str):
+        with _progress(f"training {label}", "epochs") as bar:
+            job = bar.add_task("train", total=config.epochs, status="")
+
+            def show(epoch: int, total: int, figures: dict[str, float]) -> None:
+                status = f"val loss {figures['val_loss']:.3f} acc {figures['val_accuracy']:.3f}"
+                bar.update(job, completed=epoch, status=status)
+
+            disjoint = "name" if split == "loso" and folds is not None else "subject"
+            return training.train(
+                train_trials, val_trials, config=config, progress=show, disjoint_by=disjoint
+            )
+
+    rows = []
+    if folds is None:
+        model, history = fit(train_set, val_set, "SkillNet")
+        metrics = {
+            "skillnet": training.evaluate(model, test_set, config.stride),
+            "reference": training.reference_accuracy(train_set, test_set),
+        }
+        rows.append(("held-out subjects", metrics))
+    else:
+        metrics = {"folds": []}
+        for name, train_idx, test_idx in folds:
+            fold_train = [trials[i] for i in train_idx]
+            val_group = fold_train[-1].subject if split == "louo" else fold_train[-1].repetition
+            key = (lambda t: t.subject) if split == "louo" else (lambda t: t.repetition)
+            fit_part = [t for t in fold_train if key(t) != val_group]
+            val_part = [t for t in fold_train if key(t) == val_group]
+            test_part = [trials[i] for i in test_idx]
+            model, history = fit(fit_part, val_part, name)
+            fold = {
+                "fold": name,
+                "skillnet": training.evaluate(model, test_part, config.stride),
+                "reference": training.reference_accuracy(fit_part, test_part),
+            }
+            metrics["folds"].append(fold)
+            rows.append((name, fold))
+    meta = {
+        "train": to_dict(config),
+        "data": description,
+        "metrics": metrics,
+        "history": dataclasses.asdict(history),
+        "command": "skillsim " + " ".join(sys.argv[1:]),
+    }
+    weights, info = training.save_checkpoint(model, out / "skillnet.safetensors", meta)
+    table = Table(title="SkillNet held-out accuracy")
+    for column in (
+        "evaluation",
+        "classifier",
+        "window acc.",
+        "subject acc.",
+        "windows",
+        "subjects",
+    ):
+        table.add_column(column)
+    for name, result in rows:
+        for classifier in ("skillnet", "reference") if report else ("skillnet",):
+            r = result[classifier]
+            table.add_row(
+                name,
+                classifier,
+                f"{r['window_accuracy']:.3f}",
+                f"{r['subject_accuracy']:.3f}",
+                str(r["windows"]),
+                str(r["subjects"]),
+            )
+    stdout.print(table)
+    stderr.print(f"checkpoint: {weights} (+ {info.name}); best epoch {history.best_epoch}")
+
+
+def _load_weights(path: Path | None):
+    from skillsim.skillnet.train import DEFAULT_WEIGHTS, load_checkpoint
+
+    return load_checkpoint(path if path is not None else DEFAULT_WEIGHTS)
+
+
+@cli.command()
+@click.argument("file", required=False, type=click.Path(path_type=Path))
+@click.option("--scenario", default="squiggly", show_default=True)
+@click.option("--hand", type=click.Choice(sorted(PROFILES)), default="right", show_default=True)
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
+@click.option(
+    "--duration",
+    type=float,
+    callback=_check_duration,
+    help="Simulated seconds [default: the scenario's].",
+)
+@click.option("--weights", type=click.Path(path_type=Path), help="A SkillNet checkpoint.")
+@click.option(
+    "--stride",
+    type=click.IntRange(min=1),
+    default=600,
+    show_default=True,
+    help="Samples between window starts (600: back-to-back 20 s windows).",
+)
+@click.option("--json", "json_path", type=click.Path(path_type=Path), help="Write the result.")
+def assess(
+    file: Path | None,
+    scenario: str,
+    hand: str,
+    seed: int,
+    duration: float | None,
+    weights: Path | None,
+    stride: int,
+    json_path: Path | None,
+) -> None:
+    """Expert probability of 20 s windows: of a simulated trial, or of FILE (.csv or .npy,
+    T x 3 positions in m at 30 Hz). The overall figure is the mean over the windows."""
+    from skillsim.skillnet.data import check_positions, read_positions, sliding_windows
+    from skillsim.skillnet.train import expert_probability
+
+    if json_path is not None:
+        check_writable(json_path, "--json")
+    model, _ = _load_weights(weights)
+    window = model.config.window
+    if file is not None:
+        positions, source = read_positions(file, window), str(file)
+    else:
+        task = scenario_mod.load(scenario)
+        config = SessionConfig(
+            scenario=task,
+            hand_name=hand,
+            hand=task.hand(PROFILES[hand]),
+            seed=seed,
+            duration_s=duration,
+        )
+        positions = check_positions(run_session(config).measured, window, f"--scenario {scenario}")
+        source = f"simulated {scenario}, {hand} hand, seed {seed}"
+    windows = sliding_windows(positions, window, stride)
+    probs = expert_probability(model, windows)
+    rate = model.config.rate_hz
+    rows = [
+        {
+            "start_s": k * stride / rate,
+            "end_s": (k * stride + window) / rate,
+            "expert_prob": float(p),
+        }
+        for k, p in enumerate(probs)
+    ]
+    overall = float(np.mean(probs))
+    table = Table(title=f"SkillNet assessment · {source}")
+    for column in ("window", "from (s)", "to (s)", "expert probability"):
+        table.add_column(column, justify="right")
+    for k, row in enumerate(rows):
+        table.add_row(
+            str(k + 1), f"{row['start_s']:.1f}", f"{row['end_s']:.1f}", f"{row['expert_prob']:.3f}"
+        )
+    table.add_row("overall", "", "", f"{overall:.3f}")
+    stdout.print(table)
+    if json_path is not None:
+        with atomic(json_path) as tmp:
+            tmp.write_text(
+                json.dumps(
+                    {
+                        "expert_prob": overall,
+                        "windows": rows,
+                        "source": source,
+                        "weights": str(weights or "default"),
+                    },
+                    indent=2,
+                )
+                + "\n"
+            )
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -15,28 +15,30 @@ TREMOR_BAND_HZ = (8.0, 12.0)
 NOISE_BAND_HZ = (13.0, np.inf)
 
 
-def _detrend(x: np.ndarray) -> np.ndarray:
-    """Remove the least-squares line from each column of ``x`` (N, D)."""
-    t = np.linspace(-1.0, 1.0, x.shape[0])
-    basis = np.stack([np.ones_like(t), t], axis=1)
-    coef, *_ = np.linalg.lstsq(basis, x, rcond=None)
-    return x - basis @ coef
+def detrend(x: np.ndarray) -> np.ndarray:
+    """Remove the least-squares line along axis -2 of ``x`` (..., N, D)."""
+    n = x.shape[-2]
+    t = np.linspace(-1.0, 1.0, n)[:, None]
+    centred = x - x.mean(axis=-2, keepdims=True)
+    slope = np.sum(centred * t, axis=-2, keepdims=True) / np.sum(t * t)
+    return centred - slope * t
 
 
-def band_rms(x: np.ndarray, rate_hz: float, band_hz: tuple[float, float]) -> float:
-    """RMS displacement of ``x`` (N, D) in ``band_hz`` (inclusive), summed over axes; same
-    unit as ``x``. Detrended and Hann-tapered."""
+def band_rms(x: np.ndarray, rate_hz: float, band_hz: tuple[float, float]) -> np.ndarray | float:
+    """RMS displacement of ``x`` (..., N, D) in ``band_hz`` (inclusive), summed over the D
+    axes; same unit as ``x``, shape (...). Detrended and Hann-tapered along N."""
     x = np.asarray(x, dtype=float)
     if x.ndim == 1:
         x = x[:, None]
-    n = x.shape[0]
-    window = np.hanning(n)
-    spectrum = np.fft.rfft(_detrend(x) * window[:, None], axis=0)
+    n = x.shape[-2]
+    window = np.hanning(n)[:, None]
+    spectrum = np.fft.rfft(detrend(x) * window, axis=-2)
     freqs = np.fft.rfftfreq(n, 1.0 / rate_hz)
     weight = np.where((freqs == 0) | ((n % 2 == 0) & (freqs == freqs[-1])), 1.0, 2.0)
     in_band = (freqs >= band_hz[0]) & (freqs <= band_hz[1])
-    power = np.sum(weight[in_band, None] * np.abs(spectrum[in_band]) ** 2)
-    return float(np.sqrt(power / (n * np.sum(window**2))))
+    power = np.sum(weight[in_band, None] * np.abs(spectrum[..., in_band, :]) ** 2, axis=(-2, -1))
+    rms = np.sqrt(power / (n * np.sum(window**2)))
+    return float(rms) if rms.ndim == 0 else rms
 
 
 def tremor_energy(x: np.ndarray, rate_hz: float) -> float:

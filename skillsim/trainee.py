@@ -30,20 +30,29 @@ import numpy as np
 
 from skillsim.config import HandProfile, SimConfig
 
-#: Named hand profiles. ``right``: healthy dominant hand. ``left``: non-dominant hand, about
-#: 30 % more tremor at the same frequency, 40 ms more delay, less smooth, noisier.
-#: ``expert``/``novice``: steadier / shakier than either.
+
+def non_dominant(dominant: HandProfile) -> HandProfile:
+    """The same person's non-dominant hand (design.md §3): about 30 % more tremor at the same
+    frequency, 40 ms more visuomotor delay (and a correspondingly slower correction), less
+    accurate feedforward, more wander and submovements (less smooth), more jitter."""
+    return dataclasses.replace(
+        dominant,
+        delay_s=dominant.delay_s + 0.04,
+        correction_time_s=dominant.correction_time_s + 1.5 * 0.04,
+        feedforward_gain=max(0.0, dominant.feedforward_gain - 0.1),
+        tremor_amp_m=1.3 * dominant.tremor_amp_m,
+        noise_amp_m=1.5 * dominant.noise_amp_m,
+        wander_amp_m=1.5 * dominant.wander_amp_m,
+        jerk_amp_m=1.6 * dominant.jerk_amp_m,
+    )
+
+
+#: Named hand profiles. ``right``: healthy dominant hand. ``left``: the same person's
+#: non-dominant hand (:func:`non_dominant`). ``expert``/``novice``: steadier / shakier than
+#: either.
 PROFILES: dict[str, HandProfile] = {
     "right": HandProfile(),
-    "left": HandProfile(
-        delay_s=0.19,
-        correction_time_s=0.5,
-        feedforward_gain=0.8,
-        tremor_amp_m=1.3e-4,
-        noise_amp_m=1.5e-5,
-        wander_amp_m=6.0e-4,
-        jerk_amp_m=5.0e-4,
-    ),
+    "left": non_dominant(HandProfile()),
     "expert": HandProfile(
         delay_s=0.13,
         feedforward_gain=0.95,

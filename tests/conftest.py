@@ -27,3 +27,17 @@ def session_config(
 @pytest.fixture(autouse=True)
 def _no_rerun_analytics(monkeypatch):
     monkeypatch.setenv("RERUN_ANALYTICS", "0")
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _cohort_cache(tmp_path_factory):
+    """Generated cohorts go to a cache private to this test session."""
+    import os
+
+    previous = os.environ.get("SKILLSIM_CACHE")
+    os.environ["SKILLSIM_CACHE"] = str(tmp_path_factory.mktemp("cohort-cache"))
+    yield
+    if previous is None:
+        os.environ.pop("SKILLSIM_CACHE")
+    else:
+        os.environ["SKILLSIM_CACHE"] = previous

@@ -1,0 +1,235 @@
+"""Synthetic subjects: hand profiles sampled per skill class, run through the simulator.
+
+Every subject is a :class:`~skillsim.config.HandProfile` drawn from its class's distribution
+(below) and kept for all its trials; each trial is a real ``session`` run (Phantom + hand in
+MuJoCo, no guidance) on one of the cohort's tasks, recorded at 30 Hz from the encoder. The
+result is plain labelled arrays (:class:`skillsim.skillnet.data.Trial`), so ``skillnet/``
+never needs the simulator.
+
+Class distributions (per subject; lognormal = median x exp(sigma N(0, 1))). They overlap on
+purpose: no single parameter separates the classes.
+
+| parameter | expert | novice |
+|---|---|---|
+| tremor_amp_m | lognormal 70 um, sigma 0.4 | lognormal 130 um, sigma 0.4 |
+| jerk_amp_m (1-4 Hz submovements) | lognormal 150 um, sigma 0.45 | lognormal 450 um, sigma 0.45 |
+| wander_amp_m | lognormal 300 um, sigma 0.45 | lognormal 700 um, sigma 0.45 |
+| noise_amp_m | lognormal 8 um, sigma 0.4 | lognormal 15 um, sigma 0.4 |
+| delay_s | normal 0.14 s, sd 0.025 | normal 0.18 s, sd 0.025 |
+| feedforward_gain | normal 0.93, sd 0.06 | normal 0.78, sd 0.06 |
+| tremor_hz | normal 10 Hz, sd 1 | the same |
+| mass_kg, damping_ns_m, stiffness_n_m | 0.55 +- 0.08, 6.5 +- 1, 135 +- 25 | the same |
+
+``correction_time_s`` is the subject's stability bound plus 0.02-0.15 s (uniform).
+
+``population`` (the dominant hands of ordinary users, e.g. the dominant-hand experiment)
+takes the geometric mean of the two medians and the mean of the two means, with the same
+spreads. Generated cohorts are cached on disk, keyed by their config.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+
+from skillsim import scenario
+from skillsim.config import HandProfile, to_dict
+from skillsim.session import Session, SessionConfig
+from skillsim.skillnet.data import Trial
+from skillsim.skillnet.model import EXPERT, NOVICE
+from skillsim.trainee import non_dominant
+
+CohortClass = Literal["expert", "novice", "population"]
+
+#: bump when the simulator or the sampling changes what a cohort contains
+COHORT_FORMAT = 1
+
+#: (expert, novice) medians and log-spread of the lognormal parameters
+_LOGNORMAL = {
+    "tremor_amp_m": (7e-5, 1.3e-4, 0.4),
+    "jerk_amp_m": (1.5e-4, 4.5e-4, 0.45),
+    "wander_amp_m": (3e-4, 7e-4, 0.45),
+    "noise_amp_m": (8e-6, 1.5e-5, 0.4),
+}
+#: (expert mean, novice mean, sd, low, high) of the normal parameters
+_NORMAL = {
+    "delay_s": (0.14, 0.18, 0.025, 0.06, 0.3),
+    "feedforward_gain": (0.93, 0.78, 0.06, 0.4, 1.1),
+}
+#: (mean, sd, low, high), the same for every class
+_SHARED = {
+    "tremor_hz": (10.0, 1.0, 7.0, 13.0),
+    "mass_kg": (0.55, 0.08, 0.35, 0.8),
+    "damping_ns_m": (6.5, 1.0, 4.5, 9.0),
+    "stiffness_n_m": (135.0, 25.0, 80.0, 200.0),
+}
+TRAINING_TASKS = ("suturing", "needle_passing", "circle", "figure8")
+
+
+def sample_profile(kind: CohortClass, rng: np.random.Generator) -> HandProfile:
+    """A dominant hand drawn from the ``kind`` distribution (module docstring)."""
+    weight = {"expert": 0.0, "novice": 1.0, "population": 0.5}[kind]
+    values: dict[str, float] = {}
+    for name, (expert, novice, sigma) in _LOGNORMAL.items():
+        median = np.exp((1 - weight) * np.log(expert) + weight * np.log(novice))
+        values[name] = float(median * np.exp(sigma * rng.standard_normal()))
+    for name, (expert, novice, sd, low, high) in _NORMAL.items():
+        mean = (1 - weight) * expert + weight * novice
+        values[name] = float(np.clip(mean + sd * rng.standard_normal(), low, high))
+    for name, (mean, sd, low, high) in _SHARED.items():
+        values[name] = float(np.clip(mean + sd * rng.standard_normal(), low, high))
+    draft = HandProfile(**{**values, "correction_time_s": 5.0})
+    margin = float(rng.uniform(0.02, 0.15))
+    return dataclasses.replace(draft, correction_time_s=draft.min_correction_time_s + margin)
+
+
+@dataclasses.dataclass(frozen=True)
+class CohortConfig:
+    """A set of synthetic subjects. Different ``split`` names give disjoint seed streams."""
+
+    subjects_per_class: int = 150
+    classes: tuple[str, ...] = ("expert", "novice")
+    tasks: tuple[str, ...] = TRAINING_TASKS
+    trial_s: float = 30.0
+    trials_per_task: int = 1
+    seed: int = 0
+    split: str = "train"
+    hand: Literal["dominant", "non_dominant"] = "dominant"
+
+
+def _class_seeds(config: CohortConfig, class_index: int) -> list[np.random.SeedSequence]:
+    """Seed streams of one class's subjects: disjoint across splits, classes and subjects."""
+    tag = int.from_bytes(hashlib.sha256(config.split.encode()).digest()[:4], "little")
+    root = np.random.SeedSequence([config.seed, tag, class_index])
+    return root.spawn(config.subjects_per_class)
+
+
+@dataclasses.dataclass(frozen=True)
+class Subject:
+    """A synthetic subject: ``profile`` is the dominant hand; ``seed`` seeds its trials."""
+
+    name: str
+    kind: str
+    profile: HandProfile
+    seed: int
+
+    @property
+    def label(self) -> int:
+        """EXPERT for the expert class, NOVICE otherwise."""
+        return EXPERT if self.kind == "expert" else NOVICE
+
+
+def subjects(config: CohortConfig) -> list[Subject]:
+    """Every subject of the cohort, deterministic in ``config``."""
+    out = []
+    for c, kind in enumerate(config.classes):
+        for k, seq in enumerate(_class_seeds(config, c)):
+            rng = np.random.default_rng(seq)
+            profile = sample_profile(kind, rng)  # type: ignore[arg-type]
+            out.append(
+                Subject(f"{config.split}-{kind}-{k:03d}", kind, profile, int(rng.integers(2**31)))
+            )
+    return out
+
+
+def simulate(profile: HandProfile, task: str, duration_s: float, seed: int) -> np.ndarray:
+    """Encoder positions (T, 3) m at 30 Hz of one unguided trial."""
+    config = SessionConfig(
+        scenario=_scenario(task),
+        hand_name="synthetic",
+        hand=profile,
+        seed=seed,
+        duration_s=duration_s,
+    )
+    return Session(config).run().measured
+
+
+_SCENARIOS: dict[str, scenario.Scenario] = {}
+
+
+def _scenario(name: str) -> scenario.Scenario:
+    if name not in _SCENARIOS:
+        _SCENARIOS[name] = scenario.load(name)
+    return _SCENARIOS[name]
+
+
+def _run_job(job: tuple[HandProfile, str, float, int]) -> np.ndarray:
+    return simulate(*job).astype(np.float32)
+
+
+def cache_dir() -> Path:
+    """Where generated cohorts are cached: ``$SKILLSIM_CACHE`` or ``~/.cache/skillsim``."""
+    base = (
+        os.environ.get("SKILLSIM_CACHE")
+        or Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "skillsim"
+    )
+    return Path(base) / "cohorts"
+
+
+def cache_key(config: CohortConfig) -> str:
+    """Hash of the cohort config and of the generator's format."""
+    data = json.dumps({"format": COHORT_FORMAT, "config": to_dict(config)}, sort_keys=True)
+    return hashlib.sha256(data.encode()).hexdigest()[:16]
+
+
+def generate(
+    config: CohortConfig,
+    workers: int = 1,
+    progress: Callable[[int, int], None] | None = None,
+    use_cache: bool = True,
+) -> list[Trial]:
+    """Simulate every trial of the cohort (in ``workers`` processes) or load it from the cache.
+
+    Each subject does ``trials_per_task`` trials of every task, with ``config.hand``.
+    """
+    path = cache_dir() / f"{cache_key(config)}.npz"
+    people = subjects(config)
+    plan = []
+    for person in people:
+        hand = person.profile if config.hand == "dominant" else non_dominant(person.profile)
+        rng = np.random.default_rng(person.seed)
+        for task in config.tasks:
+            for rep in range(1, config.trials_per_task + 1):
+                plan.append((person, task, rep, hand, int(rng.integers(2**31))))
+    positions: list[np.ndarray] | None = None
+    if use_cache and path.is_file():
+        with np.load(path) as stored:
+            positions = [stored[f"trial_{i}"] for i in range(len(plan))]
+    if positions is None:
+        jobs = [(hand, task, config.trial_s, seed) for _, task, _, hand, seed in plan]
+        positions = []
+        if workers > 1:
+            with ProcessPoolExecutor(max_workers=workers) as pool:
+                for done in pool.map(_run_job, jobs, chunksize=4):
+                    positions.append(done)
+                    if progress:
+                        progress(len(positions), len(jobs))
+        else:
+            for job in jobs:
+                positions.append(_run_job(job))
+                if progress:
+                    progress(len(positions), len(jobs))
+        if use_cache:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
+            np.savez_compressed(tmp, **{f"trial_{i}": p for i, p in enumerate(positions)})
+            os.replace(tmp, path)
+    return [
+        Trial(
+            positions=p.astype(float),
+            label=person.label,
+            subject=person.name,
+            task=task,
+            name=f"{person.name}-{task}-{rep}",
+            repetition=rep,
+        )
+        for p, (person, task, rep, _, _) in zip(positions, plan, strict=True)
+    ]

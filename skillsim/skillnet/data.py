@@ -1,0 +1,258 @@
+"""Trials, windows, augmentation and the JIGSAWS reader (numpy only; no simulator here).
+
+A trial is one recording of one subject: positions (T, 3) in metres at 30 Hz with a skill
+label. SkillNet sees windows of 600 samples (20 s) cut by a sliding window; augmentation
+permutes the x, y, z axes (all 3! = 6 orders) and optionally rotates the frame.
+
+Splits are always by subject (or, for JIGSAWS LOSO, by repetition): windows of one trial are
+never on both sides of a split.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from skillsim.config import SkillsimError
+from skillsim.skillnet.model import EXPERT, NOVICE
+
+AXIS_PERMUTATIONS: tuple[tuple[int, int, int], ...] = tuple(itertools.permutations(range(3)))
+
+#: JIGSAWS kinematics: 76 columns; 1-19 master left, 20-38 master right, 39-57 slave left,
+#: 58-76 slave right; each block xyz(3), rotation(9), linear velocity(3), angular velocity(3),
+#: gripper(1). Default: the master right tool tip position, columns 20-22 (one-based).
+JIGSAWS_COLUMNS = 76
+JIGSAWS_DEFAULT_XYZ = (20, 21, 22)
+JIGSAWS_SKILLS = {"E": EXPERT, "N": NOVICE}  # intermediates ("I") are dropped
+
+
+class DataError(SkillsimError):
+    """A malformed data file or an unusable data set; the message names the file and line."""
+
+
+@dataclasses.dataclass(frozen=True)
+class Trial:
+    """One recording: ``positions`` (T, 3) m at ``rate_hz``; ``label`` EXPERT or NOVICE."""
+
+    positions: np.ndarray
+    label: int
+    subject: str
+    task: str
+    name: str
+    repetition: int = 1  # JIGSAWS supertrial (1-5); synthetic: trial index within the subject
+    rate_hz: float = 30.0
+
+
+def check_positions(positions: np.ndarray, window: int, source: str) -> np.ndarray:
+    """Validate a (T, 3) position array (m) long enough for one window; returns float64."""
+    positions = np.asarray(positions)
+    if positions.ndim != 2 or positions.shape[1] != 3:
+        raise DataError(f"{source}: expected T x 3 positions (x, y, z in m), got {positions.shape}")
+    if not np.issubdtype(positions.dtype, np.number):
+        raise DataError(f"{source}: expected numbers, got {positions.dtype}")
+    positions = positions.astype(float)
+    if not np.isfinite(positions).all():
+        row = int(np.argmin(np.isfinite(positions).all(axis=1)))
+        raise DataError(f"{source}: row {row + 1} is not finite (NaN or inf)")
+    if positions.shape[0] < window:
+        raise DataError(
+            f"{source}: {positions.shape[0]} samples; expected at least {window} "
+            f"({window / 30:.0f} s at 30 Hz)"
+        )
+    return positions
+
+
+def sliding_windows(positions: np.ndarray, window: int = 600, stride: int = 30) -> np.ndarray:
+    """Windows (W, 3, window) of ``positions`` (T, 3), starting every ``stride`` samples."""
+    if stride < 1:
+        raise ValueError(f"stride must be >= 1, got {stride}")
+    view = np.lib.stride_tricks.sliding_window_view(positions, window, axis=0)  # (T-w+1, 3, w)
+    return view[::stride]
+
+
+@dataclasses.dataclass
+class WindowSet:
+    """Windows of many trials: ``x`` (W, 3, N) float32 m, ``y`` (W,) labels, and for each
+    window the index of its trial in ``trials`` and of its subject in ``subjects``."""
+
+    x: np.ndarray
+    y: np.ndarray
+    trial: np.ndarray
+    subject: np.ndarray
+    subjects: list[str]
+
+
+def windows_of(trials: Sequence[Trial], window: int = 600, stride: int = 30) -> WindowSet:
+    """Cut every trial into sliding windows."""
+    subjects = sorted({t.subject for t in trials})
+    index = {s: i for i, s in enumerate(subjects)}
+    parts, labels, trial_ids, subject_ids = [], [], [], []
+    for k, trial in enumerate(trials):
+        w = sliding_windows(trial.positions, window, stride)
+        parts.append(w.astype(np.float32))
+        labels.append(np.full(len(w), trial.label))
+        trial_ids.append(np.full(len(w), k))
+        subject_ids.append(np.full(len(w), index[trial.subject]))
+    if not parts:
+        raise DataError("no trial is long enough for one window")
+    return WindowSet(
+        x=np.concatenate(parts),
+        y=np.concatenate(labels),
+        trial=np.concatenate(trial_ids),
+        subject=np.concatenate(subject_ids),
+        subjects=subjects,
+    )
+
+
+def permute_axes(x: np.ndarray) -> np.ndarray:
+    """All 6 axis orders of windows ``x`` (B, 3, N): returns (6, B, 3, N)."""
+    return np.stack([x[:, list(p), :] for p in AXIS_PERMUTATIONS])
+
+
+def random_rotations(rng: np.random.Generator, count: int) -> np.ndarray:
+    """``count`` rotation matrices (count, 3, 3), uniform on SO(3) (QR of Gaussians)."""
+    q, r = np.linalg.qr(rng.standard_normal((count, 3, 3)))
+    q = q * np.sign(np.diagonal(r, axis1=1, axis2=2))[:, None, :]
+    flip = np.linalg.det(q) < 0
+    q[flip, :, 0] *= -1
+    return q
+
+
+# --- JIGSAWS -----------------------------------------------------------------------------------
+
+
+def _read_meta(path: Path) -> dict[str, int | None]:
+    """Trial name -> label (None for intermediates) from ``meta_file_<Task>.txt``."""
+    labels: dict[str, int | None] = {}
+    for number, line in enumerate(path.read_text(errors="replace").splitlines(), start=1):
+        fields = line.split()
+        if not fields:
+            continue
+        if len(fields) < 2 or fields[1] not in ("N", "I", "E"):
+            raise DataError(
+                f"{path}:{number}: expected 'TRIAL SKILL GRS ...' with SKILL one of N, I, E"
+            )
+        labels[fields[0]] = JIGSAWS_SKILLS.get(fields[1])
+    return labels
+
+
+def _read_kinematics(path: Path, columns: tuple[int, int, int]) -> np.ndarray:
+    rows = []
+    for number, line in enumerate(path.read_text(errors="replace").splitlines(), start=1):
+        fields = line.split()
+        if not fields:
+            continue
+        if len(fields) != JIGSAWS_COLUMNS:
+            raise DataError(
+                f"{path}:{number}: expected {JIGSAWS_COLUMNS} columns, got {len(fields)}"
+            )
+        try:
+            rows.append([float(fields[c - 1]) for c in columns])
+        except ValueError:
+            raise DataError(f"{path}:{number}: non-numeric field") from None
+    if not rows:
+        raise DataError(f"{path}: no kinematic samples")
+    return np.array(rows)
+
+
+def read_jigsaws_task(
+    task_dir: Path, columns: tuple[int, int, int] = JIGSAWS_DEFAULT_XYZ
+) -> list[Trial]:
+    """Expert and novice trials of one JIGSAWS task folder (e.g. ``JIGSAWS/Suturing``).
+
+    Reads ``meta_file_<Task>.txt`` for the skill labels (E and N kept, I dropped) and
+    ``kinematics/AllGestures/<Task>_<User><Rep>.txt`` for the positions (``columns``,
+    one-based). Malformed files raise :class:`DataError` naming the file and line.
+    """
+    metas = sorted(task_dir.glob("meta_file_*.txt"))
+    if len(metas) != 1:
+        raise DataError(f"{task_dir}: expected one meta_file_<Task>.txt, found {len(metas)}")
+    labels = _read_meta(metas[0])
+    kinematics = task_dir / "kinematics" / "AllGestures"
+    files = {p.stem: p for p in sorted(kinematics.glob("*.txt"))}
+    if not files:
+        raise DataError(f"{kinematics}: no kinematics files")
+    for number, name in enumerate(labels, start=1):
+        if name not in files:
+            raise DataError(f"{metas[0]}: trial {name!r} (entry {number}) has no kinematics file")
+    trials = []
+    for name, path in files.items():
+        if name not in labels:
+            raise DataError(f"{path}: trial {name!r} is not in {metas[0].name}")
+        label = labels[name]
+        if label is None:
+            continue
+        task, _, code = name.rpartition("_")
+        if len(code) < 2 or not code[1:].isdigit():
+            raise DataError(f"{path}: expected a name like Task_B001 (user letter, repetition)")
+        trials.append(
+            Trial(
+                positions=_read_kinematics(path, columns),
+                label=label,
+                subject=code[0],
+                task=task,
+                name=name,
+                repetition=int(code[1:]),
+            )
+        )
+    return trials
+
+
+def read_jigsaws(root: Path, columns: tuple[int, int, int] = JIGSAWS_DEFAULT_XYZ) -> list[Trial]:
+    """All tasks under ``root``: a task folder itself or a folder of task folders."""
+    root = Path(root)
+    if not root.is_dir():
+        raise DataError(f"{root}: not a folder")
+    if list(root.glob("meta_file_*.txt")):
+        return read_jigsaws_task(root, columns)
+    tasks = sorted(p for p in root.iterdir() if p.is_dir() and list(p.glob("meta_file_*.txt")))
+    if not tasks:
+        raise DataError(f"{root}: no JIGSAWS task folder (with a meta_file_<Task>.txt) found")
+    return [t for task in tasks for t in read_jigsaws_task(task, columns)]
+
+
+def louo_folds(trials: Sequence[Trial]) -> list[tuple[str, list[int], list[int]]]:
+    """Leave One User Out: one fold per user (8 in JIGSAWS); (name, train, test) indices."""
+    return _folds(trials, lambda t: t.subject, "user")
+
+
+def loso_folds(trials: Sequence[Trial]) -> list[tuple[str, list[int], list[int]]]:
+    """Leave One SuperTrial Out: one fold per repetition index (5 in JIGSAWS)."""
+    return _folds(trials, lambda t: str(t.repetition), "supertrial")
+
+
+def _folds(trials, key, kind: str) -> list[tuple[str, list[int], list[int]]]:
+    groups = sorted({key(t) for t in trials})
+    return [
+        (
+            f"{kind} {g}",
+            [i for i, t in enumerate(trials) if key(t) != g],
+            [i for i, t in enumerate(trials) if key(t) == g],
+        )
+        for g in groups
+    ]
+
+
+def read_positions(path: Path, window: int = 600) -> np.ndarray:
+    """Positions (T, 3) m at 30 Hz from a ``.npy`` array or a ``.csv`` file (x, y, z columns,
+    an optional header line); checked with :func:`check_positions`."""
+    path = Path(path)
+    if not path.is_file():
+        raise DataError(f"{path}: file not found")
+    suffix = path.suffix.lower()
+    try:
+        if suffix == ".npy":
+            positions = np.load(path, allow_pickle=False)
+        elif suffix == ".csv":
+            text = path.read_text(errors="replace").splitlines()
+            header = 1 if text and any(c.isalpha() for c in text[0]) else 0
+            positions = np.loadtxt(path, delimiter=",", skiprows=header, ndmin=2)
+        else:
+            raise DataError(f"{path}: expected a .csv or .npy file")
+    except ValueError as exc:
+        raise DataError(f"{path}: cannot read numbers ({exc})") from None
+    return check_positions(positions, window, str(path))

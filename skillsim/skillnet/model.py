@@ -1,0 +1,130 @@
+"""SkillNet (paper Sec. II-A, Fig. 1): an FFT block and a small residual 1-D CNN.
+
+Input: windows of Cartesian positions, (B, 3, N) in metres, N = 600 (20 s at 30 Hz).
+
+FFT block (differentiable, ``torch.fft``): each axis is detrended (least-squares line) and
+tapered with a Hann window, then the magnitude of its full N-point FFT is taken (N
+coefficients per axis: the paper's "3 x 600 fft coefficients"; the second half mirrors the
+first) and put on a log scale, log10(|X| / N + 1e-9 m). The log is needed: the path's
+coefficients are ~1e-2 m and tremor's ~1e-5 m, four decades apart; on a linear scale the
+first BatchNorm would see only the path. No per-window normalisation: absolute tremor and
+noise amplitudes are part of skill. The taper keeps the path out of the high bins
+(``tests/test_skillnet.py``).
+
+CNN, exactly the paper's: block = BatchNorm -> Conv1d -> ReLU.
+block 1: 4 filters, kernel 3, 'same'; block 2: 4 filters, kernel 3, 'same', plus the residual
+(block 1's output is added to block 2's); block 3: 8 filters, kernel 3, stride 2; a dense
+layer to the latent f in R^m (ReLU), and a fully connected layer to 2 logits (expert, novice).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import torch
+from torch import nn
+
+EXPERT, NOVICE = 0, 1  # class indices of the logits
+
+
+@dataclasses.dataclass(frozen=True)
+class SkillNetConfig:
+    """Architecture of SkillNet; saved with every checkpoint."""
+
+    window: int = 600  # samples per window (N)
+    rate_hz: float = 30.0  # sampling rate of the windows
+    channels: int = 3  # x, y, z
+    latent_dim: int = 32  # m, size of the latent feature vector f
+    log_floor_m: float = 1e-9  # added to |X| / N before the log
+
+    def __post_init__(self) -> None:
+        if self.window < 8 or self.latent_dim < 1 or self.channels < 1:
+            raise ValueError(f"invalid SkillNet config {self}")
+
+
+@dataclasses.dataclass
+class SkillNetOutput:
+    """What one forward pass returns.
+
+    Attributes:
+        logits: (B, 2), expert then novice. probs: (B, 2), softmax of the logits.
+        latent: (B, m), the latent feature vector f.
+        features: feature maps of blocks 1, 2 (after the residual add) and 3:
+            (B, 4, N), (B, 4, N), (B, 8, ceil(N / 2)).
+        spectrum: (B, 3, N), the FFT block's output (log10 magnitude).
+    """
+
+    logits: torch.Tensor
+    probs: torch.Tensor
+    latent: torch.Tensor
+    features: tuple[torch.Tensor, torch.Tensor, torch.Tensor]
+    spectrum: torch.Tensor
+
+    @property
+    def expert_prob(self) -> torch.Tensor:
+        """(B,) probability that each window is expert."""
+        return self.probs[:, EXPERT]
+
+
+def fft_block(x: torch.Tensor, floor: float = 1e-9) -> torch.Tensor:
+    """Log10 magnitude of the full FFT of detrended, Hann-tapered windows.
+
+    Args:
+        x: (B, C, N) positions, m.
+    Returns:
+        (B, C, N), log10(|FFT| / N + floor).
+    """
+    n = x.shape[-1]
+    t = torch.linspace(-1.0, 1.0, n, dtype=x.dtype, device=x.device)
+    centred = x - x.mean(dim=-1, keepdim=True)
+    slope = (centred * t).sum(dim=-1, keepdim=True) / (t * t).sum()
+    detrended = centred - slope * t
+    window = torch.hann_window(n, periodic=False, dtype=x.dtype, device=x.device)
+    magnitude = torch.fft.fft(detrended * window, dim=-1).abs() / n
+    return torch.log10(magnitude + floor)
+
+
+def _block(in_channels: int, out_channels: int, stride: int = 1) -> nn.Sequential:
+    """BatchNorm -> Conv1d (kernel 3) -> ReLU; 'same' padding for stride 1."""
+    return nn.Sequential(
+        nn.BatchNorm1d(in_channels),
+        nn.Conv1d(in_channels, out_channels, kernel_size=3, stride=stride, padding=1),
+        nn.ReLU(),
+    )
+
+
+class SkillNet(nn.Module):
+    """The paper's skill classifier; see the module docstring."""
+
+    def __init__(self, config: SkillNetConfig | None = None) -> None:
+        super().__init__()
+        self.config = config or SkillNetConfig()
+        c = self.config
+        self.block1 = _block(c.channels, 4)
+        self.block2 = _block(4, 4)
+        self.block3 = _block(4, 8, stride=2)
+        reduced = (c.window + 1) // 2
+        self.dense = nn.Linear(8 * reduced, c.latent_dim)
+        self.head = nn.Linear(c.latent_dim, 2)
+
+    def forward(self, x: torch.Tensor) -> SkillNetOutput:
+        """Classify windows ``x`` (B, 3, N) of positions in metres."""
+        c = self.config
+        if x.dim() != 3 or x.shape[1] != c.channels or x.shape[2] != c.window:
+            raise ValueError(
+                f"SkillNet expects windows of shape (B, {c.channels}, {c.window}), "
+                f"got {tuple(x.shape)}"
+            )
+        spectrum = fft_block(x, c.log_floor_m)
+        f1 = self.block1(spectrum)
+        f2 = self.block2(f1) + f1
+        f3 = self.block3(f2)
+        latent = torch.relu(self.dense(f3.flatten(1)))
+        logits = self.head(latent)
+        return SkillNetOutput(
+            logits=logits,
+            probs=torch.softmax(logits, dim=-1),
+            latent=latent,
+            features=(f1, f2, f3),
+            spectrum=spectrum,
+        )

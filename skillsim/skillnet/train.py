@@ -1,0 +1,282 @@
+"""Training, evaluation and checkpoints of SkillNet (torch and numpy only).
+
+Training: Adam with weight decay on windows of the training subjects, each batch augmented by
+a random one of the 6 axis orders per window (optionally a random rotation); validation on
+held-out subjects every epoch; early stopping on the validation loss, keeping the best
+epoch's weights. Deterministic for a given seed and thread count.
+
+Checkpoints are ``NAME.safetensors`` (weights, no pickle) with ``NAME.json`` beside it: the
+model config, the training config, the data description, held-out metrics and library
+versions.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import platform
+from collections.abc import Callable, Sequence
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from safetensors import SafetensorError
+from safetensors.torch import load_file, save_file
+from torch import nn
+
+from skillsim.outputs import atomic
+from skillsim.skillnet.data import (
+    AXIS_PERMUTATIONS,
+    DataError,
+    Trial,
+    WindowSet,
+    random_rotations,
+    windows_of,
+)
+from skillsim.skillnet.model import EXPERT, SkillNet, SkillNetConfig
+from skillsim.skillnet.reference import LogisticRegression, features
+
+CHECKPOINT_FORMAT = "skillsim-skillnet/1"
+
+#: the checkpoint every command loads unless told otherwise (``skillsim/weights/``)
+DEFAULT_WEIGHTS = Path(__file__).resolve().parent.parent / "weights" / "skillnet.safetensors"
+
+
+class CheckpointError(DataError):
+    """A missing, corrupt or mismatched checkpoint."""
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainConfig:
+    """How SkillNet is trained."""
+
+    epochs: int = 40
+    batch_size: int = 256
+    learning_rate: float = 5e-4
+    weight_decay: float = 5e-2  # chosen on the validation loss among 4 settings
+    patience: int = 6  # epochs without a better validation loss before stopping
+    stride: int = 30  # samples between windows (1 s)
+    rotations: bool = False  # also rotate each training window by a random rotation
+    seed: int = 0
+    threads: int = 2
+
+
+@dataclasses.dataclass
+class History:
+    """Per-epoch training record."""
+
+    train_loss: list[float] = dataclasses.field(default_factory=list)
+    val_loss: list[float] = dataclasses.field(default_factory=list)
+    val_window_accuracy: list[float] = dataclasses.field(default_factory=list)
+    best_epoch: int = 0
+    stopped_early: bool = False
+
+
+def expert_probability(model: SkillNet, x: np.ndarray, batch: int = 512) -> np.ndarray:
+    """P(expert) (W,) of windows ``x`` (W, 3, N) in m, in eval mode."""
+    model.eval()
+    out = []
+    with torch.no_grad():
+        for start in range(0, len(x), batch):
+            chunk = torch.as_tensor(
+                np.ascontiguousarray(x[start : start + batch]), dtype=torch.float32
+            )
+            out.append(model(chunk).expert_prob.numpy())
+    return np.concatenate(out) if out else np.zeros(0)
+
+
+def accuracies(prob_expert: np.ndarray, windows: WindowSet) -> dict[str, float]:
+    """Window- and subject-level accuracy (majority vote of a subject's windows)."""
+    predicted = np.where(prob_expert >= 0.5, EXPERT, 1 - EXPERT)
+    window = float(np.mean(predicted == windows.y))
+    correct = []
+    for s in np.unique(windows.subject):
+        mine = windows.subject == s
+        votes = np.mean(predicted[mine] == EXPERT)
+        truth = windows.y[mine][0]
+        correct.append((votes > 0.5) == (truth == EXPERT) if votes != 0.5 else False)
+    return {
+        "window_accuracy": window,
+        "subject_accuracy": float(np.mean(correct)),
+        "windows": len(windows.y),
+        "subjects": len(np.unique(windows.subject)),
+    }
+
+
+def evaluate(model: SkillNet, trials: Sequence[Trial], stride: int = 30) -> dict[str, float]:
+    """Held-out accuracies of ``model`` on ``trials``."""
+    windows = windows_of(trials, model.config.window, stride)
+    return accuracies(expert_probability(model, windows.x), windows)
+
+
+def reference_accuracy(
+    train: Sequence[Trial], test: Sequence[Trial], window: int = 600, stride: int = 30
+) -> dict[str, float]:
+    """The hand-made-feature reference classifier, trained on ``train``, tested on ``test``."""
+    fit = windows_of(train, window, stride)
+    held = windows_of(test, window, stride)
+    classifier = LogisticRegression().fit(features(fit.x), (fit.y == EXPERT).astype(float))
+    return accuracies(classifier.predict(features(held.x)), held)
+
+
+def _augment(x: np.ndarray, rng: np.random.Generator, rotations: bool) -> np.ndarray:
+    """A random axis order (and optionally a random rotation) per window, (B, 3, N)."""
+    orders = np.array(AXIS_PERMUTATIONS)[rng.integers(len(AXIS_PERMUTATIONS), size=len(x))]
+    out = np.take_along_axis(x, orders[:, :, None], axis=1)
+    if rotations:
+        out = np.einsum("bij,bjn->bin", random_rotations(rng, len(x)), out)
+    return out
+
+
+def train(
+    train_trials: Sequence[Trial],
+    val_trials: Sequence[Trial],
+    model_config: SkillNetConfig | None = None,
+    config: TrainConfig | None = None,
+    progress: Callable[[int, int, dict[str, float]], None] | None = None,
+    disjoint_by: str = "subject",
+) -> tuple[SkillNet, History]:
+    """Train SkillNet on ``train_trials``, validating on ``val_trials``.
+
+    The two sets must not share a value of the trial attribute ``disjoint_by``: "subject"
+    (the default; synthetic cohorts, LOUO) or "name" (LOSO, where the same users appear on both
+    sides but never the same trial). ``progress(epoch, epochs, figures)`` is called after
+    every epoch.
+    """
+    model_config = model_config or SkillNetConfig()
+    config = config or TrainConfig()
+    overlap = {getattr(t, disjoint_by) for t in train_trials} & {
+        getattr(t, disjoint_by) for t in val_trials
+    }
+    if overlap:
+        raise DataError(f"{disjoint_by}s on both sides of the split: {sorted(overlap)[:3]}")
+    torch.set_num_threads(config.threads)
+    torch.manual_seed(config.seed)
+    rng = np.random.default_rng(config.seed)
+    fit = windows_of(train_trials, model_config.window, config.stride)
+    val = windows_of(val_trials, model_config.window, config.stride)
+    model = SkillNet(model_config)
+    optimiser = torch.optim.AdamW(
+        model.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay
+    )
+    loss_fn = nn.CrossEntropyLoss()
+    history, best_state, best_loss, waited = History(), None, np.inf, 0
+    val_x = torch.as_tensor(val.x)
+    val_y = torch.as_tensor(val.y, dtype=torch.long)
+    for epoch in range(1, config.epochs + 1):
+        model.train()
+        order = rng.permutation(len(fit.y))
+        total = 0.0
+        for start in range(0, len(order), config.batch_size):
+            idx = order[start : start + config.batch_size]
+            xb = torch.as_tensor(_augment(fit.x[idx], rng, config.rotations), dtype=torch.float32)
+            yb = torch.as_tensor(fit.y[idx], dtype=torch.long)
+            optimiser.zero_grad()
+            loss = loss_fn(model(xb).logits, yb)
+            loss.backward()
+            optimiser.step()
+            total += loss.item() * len(idx)
+        model.eval()
+        with torch.no_grad():
+            val_logits = torch.cat(
+                [model(val_x[i : i + 512]).logits for i in range(0, len(val_x), 512)]
+            )
+            val_loss = float(loss_fn(val_logits, val_y))
+            val_acc = float((val_logits.argmax(dim=1) == val_y).float().mean())
+        history.train_loss.append(total / len(order))
+        history.val_loss.append(val_loss)
+        history.val_window_accuracy.append(val_acc)
+        if val_loss < best_loss - 1e-6:
+            best_loss, waited, history.best_epoch = val_loss, 0, epoch
+            best_state = {k: v.detach().clone() for k, v in model.state_dict().items()}
+        else:
+            waited += 1
+        if progress is not None:
+            progress(
+                epoch,
+                config.epochs,
+                {"train_loss": total / len(order), "val_loss": val_loss, "val_accuracy": val_acc},
+            )
+        if waited >= config.patience:
+            history.stopped_early = True
+            break
+    assert best_state is not None
+    model.load_state_dict(best_state)
+    model.eval()
+    return model, history
+
+
+def library_versions() -> dict[str, str]:
+    """Versions of the libraries a checkpoint depends on."""
+    out = {"python": platform.python_version()}
+    for name in ("skillsim", "torch", "numpy", "safetensors", "mujoco"):
+        try:
+            out[name] = version(name)
+        except PackageNotFoundError:
+            out[name] = "not installed"
+    return out
+
+
+def save_checkpoint(model: SkillNet, path: Path, meta: dict[str, Any]) -> tuple[Path, Path]:
+    """Write ``path`` (.safetensors) and the JSON beside it; returns both paths."""
+    path = Path(path).with_suffix(".safetensors")
+    info = path.with_suffix(".json")
+    tensors = {k: v.detach().contiguous() for k, v in model.state_dict().items()}
+    document = {
+        "format": CHECKPOINT_FORMAT,
+        "model": dataclasses.asdict(model.config),
+        **meta,
+        "versions": library_versions(),
+    }
+    with atomic(path) as tmp_weights, atomic(info) as tmp_info:
+        save_file(tensors, str(tmp_weights), metadata={"format": CHECKPOINT_FORMAT})
+        tmp_info.write_text(json.dumps(document, indent=2) + "\n")
+    return path, info
+
+
+def load_checkpoint(path: Path) -> tuple[SkillNet, dict[str, Any]]:
+    """Load a checkpoint (``X.safetensors`` with ``X.json`` beside it) in eval mode.
+
+    Raises :class:`CheckpointError` for a missing or corrupt file or a mismatch between the
+    JSON's model config and the stored tensors.
+    """
+    path = Path(path)
+    weights, info = path.with_suffix(".safetensors"), path.with_suffix(".json")
+    for needed in (weights, info):
+        if not needed.is_file():
+            raise CheckpointError(f"{needed}: checkpoint file not found")
+    try:
+        meta = json.loads(info.read_text())
+        config = SkillNetConfig(**meta["model"])
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise CheckpointError(f"{info}: not valid JSON ({exc})") from None
+    except (KeyError, TypeError, ValueError) as exc:
+        raise CheckpointError(f"{info}: no valid 'model' config ({exc})") from None
+    if meta.get("format") != CHECKPOINT_FORMAT:
+        raise CheckpointError(
+            f"{info}: format {meta.get('format')!r}, expected {CHECKPOINT_FORMAT!r}"
+        )
+    try:
+        tensors = load_file(str(weights))
+    except (SafetensorError, OSError, ValueError) as exc:
+        raise CheckpointError(f"{weights}: corrupt weights file ({exc})") from None
+    model = SkillNet(config)
+    expected = model.state_dict()
+    missing = sorted(set(expected) - set(tensors))
+    extra = sorted(set(tensors) - set(expected))
+    if missing or extra:
+        raise CheckpointError(
+            f"{weights}: tensors do not match the config in {info.name} "
+            f"(missing {missing[:3]}, unexpected {extra[:3]})"
+        )
+    for key, tensor in tensors.items():
+        if tensor.shape != expected[key].shape:
+            raise CheckpointError(
+                f"{weights}: tensor {key!r} has shape {tuple(tensor.shape)}, the config in "
+                f"{info.name} needs {tuple(expected[key].shape)}"
+            )
+    model.load_state_dict(tensors)
+    model.eval()
+    return model, meta

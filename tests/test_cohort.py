@@ -1,0 +1,64 @@
+"""Synthetic cohorts: overlapping classes, determinism, disjoint splits, cache."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from skillsim import cohort
+from skillsim.config import HandProfile
+
+SMALL = cohort.CohortConfig(subjects_per_class=2, tasks=("circle",), trial_s=21.0, split="unit")
+
+
+def test_profiles_are_valid_and_the_classes_overlap():
+    rng = np.random.default_rng(0)
+    experts = [cohort.sample_profile("expert", rng) for _ in range(400)]
+    novices = [cohort.sample_profile("novice", rng) for _ in range(400)]
+    assert all(isinstance(p, HandProfile) for p in experts + novices)
+    for name in ("tremor_amp_m", "jerk_amp_m", "noise_amp_m", "delay_s"):
+        e = np.array([getattr(p, name) for p in experts])
+        n = np.array([getattr(p, name) for p in novices])
+        assert np.median(e) < np.median(n), name
+        # the ranges overlap: the shakiest tenth of experts reaches past the steadiest
+        # tenth of novices
+        assert np.quantile(e, 0.9) > np.quantile(n, 0.1), name
+
+
+def test_same_config_same_subjects_and_trials():
+    assert cohort.subjects(SMALL) == cohort.subjects(SMALL)
+    first = cohort.generate(SMALL, use_cache=False)
+    again = cohort.generate(SMALL, use_cache=False)
+    for a, b in zip(first, again, strict=True):
+        np.testing.assert_array_equal(a.positions, b.positions)
+    assert [t.subject for t in first] == [
+        "unit-expert-000",
+        "unit-expert-001",
+        "unit-novice-000",
+        "unit-novice-001",
+    ]
+
+
+def test_splits_and_classes_get_disjoint_seeds():
+    a = {s.seed for s in cohort.subjects(SMALL)}
+    b = {s.seed for s in cohort.subjects(dataclasses.replace(SMALL, split="other"))}
+    assert len(a) == 4 and not (a & b)
+
+
+def test_generated_cohorts_are_cached_by_config(tmp_path, monkeypatch):
+    monkeypatch.setenv("SKILLSIM_CACHE", str(tmp_path))
+    first = cohort.generate(SMALL, workers=2)
+    cached = list((tmp_path / "cohorts").glob("*.npz"))
+    assert len(cached) == 1 and cached[0].stem == cohort.cache_key(SMALL)
+    again = cohort.generate(SMALL)
+    for a, b in zip(first, again, strict=True):
+        np.testing.assert_array_equal(a.positions, b.positions)
+    assert cohort.cache_key(dataclasses.replace(SMALL, trial_s=22.0)) != cohort.cache_key(SMALL)
+
+
+def test_non_dominant_trials_share_the_dominant_trials_seeds():
+    left = cohort.generate(dataclasses.replace(SMALL, hand="non_dominant"), use_cache=False)
+    right = cohort.generate(SMALL, use_cache=False)
+    tremor = [np.std(np.diff(t.positions, axis=0)) for t in (*left, *right)]
+    assert all(a > b for a, b in zip(tremor[:4], tremor[4:], strict=True))

@@ -274,6 +274,9 @@ def _synthetic_trials(
     return out
 
 
+WINDOW, STRIDE = 600, 30  # SkillNet's window and the training stride, samples
+
+
 def _describe(trials: list, config: Any = None) -> dict[str, Any]:
     from skillsim.skillnet.model import EXPERT
 
@@ -283,6 +286,7 @@ def _describe(trials: list, config: Any = None) -> dict[str, Any]:
         "experts": sum(1 for v in labels.values() if v == EXPERT),
         "novices": sum(1 for v in labels.values() if v != EXPERT),
         "trials": len(trials),
+        "windows": sum(max(0, (len(t.positions) - WINDOW) // STRIDE + 1) for t in trials),
         "tasks": sorted({t.task for t in trials}),
         **({"cohort": to_dict(config)} if config is not None else {}),
     }
@@ -335,6 +339,12 @@ def _describe(trials: list, config: Any = None) -> dict[str, Any]:
     show_default=True,
     help="Processes simulating the synthetic cohort.",
 )
+@click.option(
+    "--columns",
+    default="20,21,22",
+    show_default=True,
+    help="JIGSAWS: the one-based x,y,z columns (default: the master right tool tip).",
+)
 @click.option("--report", is_flag=True, help="Print the reference classifier beside SkillNet.")
 @click.option("--no-cache", is_flag=True, help="Regenerate the synthetic cohort.")
 def train(
@@ -346,6 +356,7 @@ def train(
     subjects: int,
     test_subjects: int,
     workers: int,
+    columns: str,
     report: bool,
     no_cache: bool,
 ) -> None:
@@ -371,7 +382,13 @@ def train(
         }
         folds = None
     elif data_spec.startswith("jigsaws:"):
-        trials = read_jigsaws(Path(data_spec.removeprefix("jigsaws:")))
+        try:
+            xyz = tuple(int(c) for c in columns.split(","))
+        except ValueError:
+            xyz = ()
+        if len(xyz) != 3 or not all(1 <= c <= 76 for c in xyz):
+            raise SkillsimError(f"--columns {columns!r}: expected three column numbers 1-76")
+        trials = read_jigsaws(Path(data_spec.removeprefix("jigsaws:")), xyz)  # type: ignore[arg-type]
         folds = (louo_folds if split == "louo" else loso_folds)(trials)
         group = "users" if split == "louo" else "supertrials"
         if len(folds) < 3:

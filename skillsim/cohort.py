@@ -41,13 +41,11 @@ from typing import Literal
 import numpy as np
 
 from skillsim import scenario
-from skillsim.config import HandProfile, to_dict
+from skillsim.config import HandProfile, require, to_dict
 from skillsim.session import Session, SessionConfig
 from skillsim.skillnet.data import Trial
 from skillsim.skillnet.model import EXPERT, NOVICE
 from skillsim.trainee import non_dominant
-
-CohortClass = Literal["expert", "novice", "population"]
 
 #: bump when the simulator or the sampling changes what a cohort contains
 COHORT_FORMAT = 1
@@ -74,7 +72,7 @@ _SHARED = {
 TRAINING_TASKS = ("suturing", "needle_passing", "circle", "figure8")
 
 
-def sample_profile(kind: CohortClass, rng: np.random.Generator) -> HandProfile:
+def sample_profile(kind: str, rng: np.random.Generator) -> HandProfile:
     """A dominant hand drawn from the ``kind`` distribution (module docstring)."""
     weight = {"expert": 0.0, "novice": 1.0, "population": 0.5}[kind]
     values: dict[str, float] = {}
@@ -103,6 +101,15 @@ class CohortConfig:
     seed: int = 0
     split: str = "train"
     hand: Literal["dominant", "non_dominant"] = "dominant"
+
+    def __post_init__(self) -> None:
+        kinds = ("expert", "novice", "population")
+        require(set(self.classes) <= set(kinds), "classes", f"a subset of {kinds}", self.classes)
+        require(self.subjects_per_class >= 1, "subjects_per_class", ">= 1", self.subjects_per_class)
+        require(self.trials_per_task >= 1, "trials_per_task", ">= 1", self.trials_per_task)
+        require(self.trial_s >= 20.0, "trial_s", "at least one 20 s window", self.trial_s)
+        unknown = sorted(set(self.tasks) - set(scenario.builtin_names()))
+        require(not unknown, "tasks", "built-in scenario names", unknown)
 
 
 def _class_seeds(config: CohortConfig, class_index: int) -> list[np.random.SeedSequence]:
@@ -133,7 +140,7 @@ def subjects(config: CohortConfig) -> list[Subject]:
     for c, kind in enumerate(config.classes):
         for k, seq in enumerate(_class_seeds(config, c)):
             rng = np.random.default_rng(seq)
-            profile = sample_profile(kind, rng)  # type: ignore[arg-type]
+            profile = sample_profile(kind, rng)
             out.append(
                 Subject(f"{config.split}-{kind}-{k:03d}", kind, profile, int(rng.integers(2**31)))
             )

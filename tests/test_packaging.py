@@ -29,6 +29,8 @@ def test_wheel_contains_models_and_scenarios(wheel):
     names = set(zipfile.ZipFile(wheel).namelist())
     assert "skillsim/_data/models/phantom_premium.xml" in names
     assert "skillsim/_data/models/README.md" in names
+    assert "skillsim/weights/skillnet.safetensors" in names
+    assert "skillsim/weights/skillnet.json" in names
     for toml in (ROOT / "scenarios").glob("*.toml"):
         assert f"skillsim/_data/scenarios/{toml.name}" in names
 

@@ -10,10 +10,13 @@ README = Path(__file__).resolve().parent.parent / "README.md"
 
 def test_python_blocks_in_the_readme_run(capsys):
     blocks = re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S)
-    assert blocks
+    assert len(blocks) >= 2
+    namespace: dict = {}  # the blocks are one tour: later ones use earlier names
     for block in blocks:
-        exec(compile(block, str(README), "exec"), {})
-    assert float(capsys.readouterr().out.strip().splitlines()[-1]) > 0
+        exec(compile(block, str(README), "exec"), namespace)
+    printed = capsys.readouterr().out.strip().splitlines()
+    assert float(printed[0]) > 0  # the tremor energy
+    assert "torch.Size([3, 32])" in printed[-1]
 
 
 def test_scenario_example_in_the_readme_loads(tmp_path):

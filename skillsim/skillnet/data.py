@@ -67,11 +67,12 @@ def check_positions(positions: np.ndarray, window: int, source: str) -> np.ndarr
 
 
 def sliding_windows(positions: np.ndarray, window: int = 600, stride: int = 30) -> np.ndarray:
-    """Windows (W, 3, window) of ``positions`` (T, 3), starting every ``stride`` samples."""
+    """Windows (W, 3, window) of ``positions`` (T, 3), starting every ``stride`` samples; a
+    contiguous copy."""
     if stride < 1:
         raise ValueError(f"stride must be >= 1, got {stride}")
     view = np.lib.stride_tricks.sliding_window_view(positions, window, axis=0)  # (T-w+1, 3, w)
-    return view[::stride]
+    return np.ascontiguousarray(view[::stride])
 
 
 @dataclasses.dataclass

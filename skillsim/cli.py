@@ -368,8 +368,7 @@ def train(
         raise SkillsimError(f"--out {out}: is a file; expected a folder")
     if not out.parent.is_dir():
         raise SkillsimError(f"--out {out}: folder {out.parent} does not exist")
-    out.mkdir(exist_ok=True)
-    check_writable(out / "skillnet.safetensors", "--out")
+    check_writable(out / "skillnet.safetensors" if out.is_dir() else out, "--out")
     config = training.TrainConfig(seed=seed, **({"epochs": epochs} if epochs else {}))
     if data_spec == "synthetic":
         sets = _synthetic_trials(seed, subjects, test_subjects, workers, not no_cache)
@@ -389,12 +388,14 @@ def train(
         if len(xyz) != 3 or not all(1 <= c <= 76 for c in xyz):
             raise SkillsimError(f"--columns {columns!r}: expected three column numbers 1-76")
         trials = read_jigsaws(Path(data_spec.removeprefix("jigsaws:")), xyz)  # type: ignore[arg-type]
+        if len({t.label for t in trials}) < 2:
+            raise SkillsimError(f"--data {data_spec}: needs both expert and novice trials")
         folds = (louo_folds if split == "louo" else loso_folds)(trials)
         group = "users" if split == "louo" else "supertrials"
-        if len(folds) < 3:
+        if len(folds) < 2 or (split == "loso" and len(folds) < 3):
             raise SkillsimError(
-                f"--data {data_spec}: {split.upper()} needs at least 3 {group} (one to test, "
-                f"one to validate, the rest to train), found {len(folds)}"
+                f"--data {data_spec}: {split.upper()} needs at least {2 if split == 'louo' else 3}"
+                f" {group} (one to test, the rest to train and validate), found {len(folds)}"
             )
         description = {"source": data_spec, "split": split, "all": _describe(trials)}
     else:
@@ -408,7 +409,7 @@ def train(
                 status = f"val loss {figures['val_loss']:.3f} acc {figures['val_accuracy']:.3f}"
                 bar.update(job, completed=epoch, status=status)
 
-            disjoint = "name" if split == "loso" and folds is not None else "subject"
+            disjoint = "subject" if folds is None else "name"
             return training.train(
                 train_trials, val_trials, config=config, progress=show, disjoint_by=disjoint
             )
@@ -424,11 +425,13 @@ def train(
     else:
         metrics = {"folds": []}
         for name, train_idx, test_idx in folds:
-            fold_train = [trials[i] for i in train_idx]
-            val_group = fold_train[-1].subject if split == "louo" else fold_train[-1].repetition
-            key = (lambda t: t.subject) if split == "louo" else (lambda t: t.repetition)
-            fit_part = [t for t in fold_train if key(t) != val_group]
-            val_part = [t for t in fold_train if key(t) == val_group]
+            fit_part, val_part = split_validation([trials[i] for i in train_idx], split)
+            if not val_part or not fit_part:
+                raise SkillsimError(
+                    f"--data {data_spec}: fold {name} leaves no trial to "
+                    f"{'validate' if not val_part else 'train'} on (LOUO validates on each "
+                    "training user's last repetition: users need at least two)"
+                )
             test_part = [trials[i] for i in test_idx]
             model, history = fit(fit_part, val_part, name)
             fold = {
@@ -438,6 +441,20 @@ def train(
             }
             metrics["folds"].append(fold)
             rows.append((name, fold))
+        metrics["mean"] = {
+            classifier: {
+                k: float(np.mean([f[classifier][k] for f in metrics["folds"]]))
+                for k in ("window_accuracy", "subject_accuracy")
+            }
+            for classifier in ("skillnet", "reference")
+        }
+        metrics["saved_model"] = f"the model of the last fold ({folds[-1][0]})"
+        rows.append(
+            (
+                "mean over folds",
+                {c: {**v, "windows": "", "subjects": ""} for c, v in metrics["mean"].items()},
+            )
+        )
     meta = {
         "train": to_dict(config),
         "data": description,
@@ -445,6 +462,7 @@ def train(
         "history": dataclasses.asdict(history),
         "command": "skillsim " + " ".join(sys.argv[1:]),
     }
+    out.mkdir(exist_ok=True)
     weights, info = training.save_checkpoint(model, out / "skillnet.safetensors", meta)
     table = Table(title="SkillNet held-out accuracy")
     for column in (
@@ -469,6 +487,24 @@ def train(
             )
     stdout.print(table)
     stderr.print(f"checkpoint: {weights} (+ {info.name}); best epoch {history.best_epoch}")
+
+
+def split_validation(trials: list, split: str) -> tuple[list, list]:
+    """(fit, validation) parts of a JIGSAWS fold's training trials. JIGSAWS has two experts
+    per task, too few to hold out whole users, so validation takes the last repetition of
+    every training user (LOUO) or the last supertrial (LOSO): the fold's test users or
+    supertrials stay unseen, and no trial is on both sides."""
+    if split == "loso":
+        last = max(t.repetition for t in trials)
+        held = {t.name for t in trials if t.repetition == last}
+    else:
+        last_of = {}
+        for t in trials:
+            last_of[t.subject] = max(last_of.get(t.subject, 0), t.repetition)
+        held = {
+            t.name for t in trials if t.repetition == last_of[t.subject] and last_of[t.subject] > 1
+        }
+    return [t for t in trials if t.name not in held], [t for t in trials if t.name in held]
 
 
 def _load_weights(path: Path | None):

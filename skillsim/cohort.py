@@ -33,6 +33,7 @@ import dataclasses
 import hashlib
 import json
 import os
+import zipfile
 from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -42,6 +43,7 @@ import numpy as np
 
 from skillsim import scenario
 from skillsim.config import HandProfile, require, to_dict
+from skillsim.resources import model_path, scenarios_dir
 from skillsim.session import Session, SessionConfig
 from skillsim.skillnet.data import Trial
 from skillsim.skillnet.model import EXPERT, NOVICE
@@ -181,9 +183,25 @@ def cache_dir() -> Path:
     return Path(base) / "cohorts"
 
 
+def _simulator_fingerprint() -> str:
+    """Hash of everything that decides what a simulated trial contains: the simulator's source,
+    the MJCF and the scenario files. A change to any of them invalidates cached cohorts."""
+    package = Path(__file__).resolve().parent
+    names = ("config", "kinematics", "scenario", "device", "trainee", "session", "cohort")
+    files = [package / f"{n}.py" for n in names]
+    files += [model_path(), *sorted(scenarios_dir().glob("*.toml"))]
+    digest = hashlib.sha256()
+    for file in files:
+        digest.update(file.read_bytes())
+    return digest.hexdigest()
+
+
 def cache_key(config: CohortConfig) -> str:
-    """Hash of the cohort config and of the generator's format."""
-    data = json.dumps({"format": COHORT_FORMAT, "config": to_dict(config)}, sort_keys=True)
+    """Hash of the cohort config, the generator's format and the simulator's fingerprint."""
+    data = json.dumps(
+        {"format": COHORT_FORMAT, "config": to_dict(config), "simulator": _simulator_fingerprint()},
+        sort_keys=True,
+    )
     return hashlib.sha256(data.encode()).hexdigest()[:16]
 
 
@@ -208,8 +226,11 @@ def generate(
                 plan.append((person, task, rep, hand, int(rng.integers(2**31))))
     positions: list[np.ndarray] | None = None
     if use_cache and path.is_file():
-        with np.load(path) as stored:
-            positions = [stored[f"trial_{i}"] for i in range(len(plan))]
+        try:
+            with np.load(path) as stored:
+                positions = [stored[f"trial_{i}"] for i in range(len(plan))]
+        except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError):
+            positions = None  # a damaged cache file: simulate again and overwrite it
     if positions is None:
         jobs = [(hand, task, config.trial_s, seed) for _, task, _, hand, seed in plan]
         positions = []

@@ -17,13 +17,16 @@ def test_profiles_are_valid_and_the_classes_overlap():
     experts = [cohort.sample_profile("expert", rng) for _ in range(400)]
     novices = [cohort.sample_profile("novice", rng) for _ in range(400)]
     assert all(isinstance(p, HandProfile) for p in experts + novices)
-    for name in ("tremor_amp_m", "jerk_amp_m", "noise_amp_m", "delay_s"):
+    for name in ("tremor_amp_m", "jerk_amp_m", "noise_amp_m", "wander_amp_m", "delay_s"):
         e = np.array([getattr(p, name) for p in experts])
         n = np.array([getattr(p, name) for p in novices])
         assert np.median(e) < np.median(n), name
         # the ranges overlap: the shakiest tenth of experts reaches past the steadiest
         # tenth of novices
         assert np.quantile(e, 0.9) > np.quantile(n, 0.1), name
+    e = np.array([p.feedforward_gain for p in experts])  # higher is better here
+    n = np.array([p.feedforward_gain for p in novices])
+    assert np.median(e) > np.median(n) and np.quantile(e, 0.1) < np.quantile(n, 0.9)
 
 
 def test_same_config_same_subjects_and_trials():
@@ -57,8 +60,18 @@ def test_generated_cohorts_are_cached_by_config(tmp_path, monkeypatch):
     assert cohort.cache_key(dataclasses.replace(SMALL, trial_s=22.0)) != cohort.cache_key(SMALL)
 
 
-def test_non_dominant_trials_share_the_dominant_trials_seeds():
+def test_non_dominant_trials_are_the_same_people_shakier():
     left = cohort.generate(dataclasses.replace(SMALL, hand="non_dominant"), use_cache=False)
     right = cohort.generate(SMALL, use_cache=False)
+    assert [t.name for t in left] == [t.name for t in right]  # same subjects, tasks, seeds
     tremor = [np.std(np.diff(t.positions, axis=0)) for t in (*left, *right)]
     assert all(a > b for a, b in zip(tremor[:4], tremor[4:], strict=True))
+
+
+def test_a_damaged_cache_file_is_regenerated(tmp_path, monkeypatch):
+    monkeypatch.setenv("SKILLSIM_CACHE", str(tmp_path))
+    first = cohort.generate(SMALL)
+    (cached,) = (tmp_path / "cohorts").glob("*.npz")
+    cached.write_bytes(cached.read_bytes()[:100])
+    again = cohort.generate(SMALL)
+    np.testing.assert_array_equal(first[0].positions, again[0].positions)

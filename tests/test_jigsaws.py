@@ -101,3 +101,23 @@ def test_louo_and_loso_folds_hold_out_whole_users_and_repetitions():
         assert {trials[i].repetition for i in train}.isdisjoint(
             {trials[i].repetition for i in test}
         )
+
+
+def test_duplicate_meta_entries_nan_positions_and_bad_names_are_errors(tmp_path):
+    task = copy_fixture(tmp_path)
+    meta = task / "meta_file_Suturing.txt"
+    original = meta.read_text()
+    meta.write_text(original + original.splitlines()[0] + "\n")
+    with pytest.raises(
+        DataError, match=r"meta_file_Suturing\.txt:5: trial 'Suturing_B001' is listed twice"
+    ):
+        read_jigsaws(task)
+    meta.write_text(original)
+    path = kinematics(task, "Suturing_E001")
+    lines = path.read_text().splitlines()
+    fields = lines[1].split()
+    fields[20] = "nan"
+    lines[1] = " ".join(fields)
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(DataError, match=r"Suturing_E001\.txt:2: non-finite"):
+        read_jigsaws(task)

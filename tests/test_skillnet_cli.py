@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+import torch
 
 from skillsim.skillnet.train import DEFAULT_WEIGHTS, load_checkpoint
 from tests.test_cli import run_cli
@@ -65,7 +66,7 @@ def test_train_loso_folds_by_repetition(tmp_path, capsys):
     ]
     assert run_cli(args, capsys)[0] == 0
     meta = json.loads((out / "skillnet.json").read_text())
-    # each fold tests on one repetition and validates on another
+    # each fold tests on one repetition and validates on the last remaining one
     assert [f["fold"] for f in meta["metrics"]["folds"]] == [f"supertrial {k}" for k in (1, 2, 3)]
 
 
@@ -74,6 +75,32 @@ def test_jigsaws_folds_need_a_group_left_for_validation(tmp_path, capsys):
     args = ["train", "--data", f"jigsaws:{data}", "--split", "loso", "--out", str(tmp_path / "o")]
     code, _, err = run_cli(args, capsys)
     assert code == 2 and "at least 3 supertrials" in err
+    assert not (tmp_path / "o").exists()  # a failed run leaves no output folder
+
+
+def test_jigsaws_data_needs_both_classes(tmp_path, capsys):
+    data = write_jigsaws(tmp_path / "J", experts=())
+    code, _, err = run_cli(
+        ["train", "--data", f"jigsaws:{data}", "--out", str(tmp_path / "o")], capsys
+    )
+    assert code == 2 and "both expert and novice" in err
+
+
+def test_training_is_deterministic_with_the_seed(tmp_path):
+    from skillsim.skillnet.data import read_jigsaws
+    from skillsim.skillnet.train import TrainConfig, train
+
+    trials = read_jigsaws(write_jigsaws(tmp_path / "J", reps=3))
+    fit = [t for t in trials if t.repetition < 3]
+    val = [t for t in trials if t.repetition == 3]
+    config = TrainConfig(epochs=2, seed=4)
+    first = train(fit, val, config=config, disjoint_by="name")[0].state_dict()
+    second = train(fit, val, config=config, disjoint_by="name")[0].state_dict()
+    other = train(fit, val, config=TrainConfig(epochs=2, seed=5), disjoint_by="name")[
+        0
+    ].state_dict()
+    assert all(torch.equal(first[k], second[k]) for k in first)
+    assert not all(torch.equal(first[k], other[k]) for k in first)
 
 
 @pytest.mark.slow

@@ -60,6 +60,10 @@ def test_held_out_accuracy_is_pinned_and_at_least_the_reference(model, held_out,
     reference = reference_accuracy(train, held_out)
     assert skillnet["window_accuracy"] >= reference["window_accuracy"]
     assert skillnet["subject_accuracy"] >= reference["subject_accuracy"]
+    # and against the reference fitted on all 150 training subjects, recorded at training time
+    recorded = load_checkpoint(DEFAULT_WEIGHTS)[1]["metrics"]["reference"]
+    assert skillnet["window_accuracy"] >= recorded["window_accuracy"]
+    assert skillnet["subject_accuracy"] >= recorded["subject_accuracy"]
 
 
 def test_the_cohort_is_not_separable_by_tremor_alone(held_out_windows):

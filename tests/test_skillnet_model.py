@@ -181,3 +181,51 @@ def test_checkpoint_round_trip_and_its_errors(tmp_path):
     weights.write_bytes(b"corrupt" * 10)
     with pytest.raises(CheckpointError, match="corrupt"):
         load_checkpoint(weights)
+
+
+def test_csv_in_scientific_notation_keeps_its_first_row(tmp_path):
+    data = np.random.default_rng(3).normal(size=(600, 3)) * 1e-3
+    np.savetxt(tmp_path / "sci.csv", data, delimiter=",")  # 1.234e-03 style, no header
+    np.testing.assert_allclose(read_positions(tmp_path / "sci.csv"), data)
+    (tmp_path / "empty.csv").write_text("x,y,z\n")
+    with pytest.raises(DataError, match="at least 600"):
+        read_positions(tmp_path / "empty.csv")
+
+
+def test_a_trial_shorter_than_a_window_is_named():
+    short = Trial(np.zeros((100, 3)), label=0, subject="s", task="t", name="too-short")
+    with pytest.raises(DataError, match="too-short: 100 samples"):
+        windows_of([short])
+
+
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (lambda d, t: d.update(format="other/1"), "format"),
+        (lambda d, t: d["model"].update(window=600.0), "model.window"),
+        (lambda d, t: d["model"].update(rate_hz=100.0), "rate_hz"),
+        (lambda d, t: d.pop("model"), "no 'model' table"),
+        (lambda d, t: t.update(extra=torch.zeros(1)), "unexpected"),
+        (lambda d, t: t.pop("head.bias"), "missing"),
+        (lambda d, t: t.update({"head.bias": torch.full((2,), float("nan"))}), "non-finite"),
+        (lambda d, t: t.update({"head.bias": torch.zeros(2, dtype=torch.float64)}), "float64"),
+    ],
+)
+def test_checkpoint_mismatches_are_refused(tmp_path, edit, message):
+    from safetensors.torch import load_file, save_file
+
+    weights, info = save_checkpoint(SkillNet().eval(), tmp_path / "net", {})
+    document, tensors = json.loads(info.read_text()), load_file(str(weights))
+    edit(document, tensors)
+    info.write_text(json.dumps(document))
+    save_file(tensors, str(weights))
+    with pytest.raises(CheckpointError, match=message):
+        load_checkpoint(weights)
+
+
+def test_checkpoint_without_its_json_and_from_a_folder(tmp_path):
+    weights, info = save_checkpoint(SkillNet().eval(), tmp_path / "skillnet", {})
+    assert load_checkpoint(tmp_path)[0].config == SkillNetConfig()  # a train --out folder
+    info.unlink()
+    with pytest.raises(CheckpointError, match=r"skillnet\.json: checkpoint file not found"):
+        load_checkpoint(weights)

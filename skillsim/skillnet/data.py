@@ -93,6 +93,11 @@ def windows_of(trials: Sequence[Trial], window: int = 600, stride: int = 30) -> 
     index = {s: i for i, s in enumerate(subjects)}
     parts, labels, trial_ids, subject_ids = [], [], [], []
     for k, trial in enumerate(trials):
+        if len(trial.positions) < window:
+            raise DataError(
+                f"trial {trial.name}: {len(trial.positions)} samples; every trial needs at least "
+                f"{window} ({window / trial.rate_hz:.0f} s)"
+            )
         w = sliding_windows(trial.positions, window, stride)
         parts.append(w.astype(np.float32))
         labels.append(np.full(len(w), trial.label))
@@ -126,9 +131,9 @@ def random_rotations(rng: np.random.Generator, count: int) -> np.ndarray:
 # --- JIGSAWS -----------------------------------------------------------------------------------
 
 
-def _read_meta(path: Path) -> dict[str, int | None]:
-    """Trial name -> label (None for intermediates) from ``meta_file_<Task>.txt``."""
-    labels: dict[str, int | None] = {}
+def _read_meta(path: Path) -> dict[str, tuple[int | None, int]]:
+    """Trial name -> (label or None for intermediates, line number) from the meta file."""
+    labels: dict[str, tuple[int | None, int]] = {}
     for number, line in enumerate(path.read_text(errors="replace").splitlines(), start=1):
         fields = line.split()
         if not fields:
@@ -137,7 +142,9 @@ def _read_meta(path: Path) -> dict[str, int | None]:
             raise DataError(
                 f"{path}:{number}: expected 'TRIAL SKILL GRS ...' with SKILL one of N, I, E"
             )
-        labels[fields[0]] = JIGSAWS_SKILLS.get(fields[1])
+        if fields[0] in labels:
+            raise DataError(f"{path}:{number}: trial {fields[0]!r} is listed twice")
+        labels[fields[0]] = (JIGSAWS_SKILLS.get(fields[1]), number)
     return labels
 
 
@@ -152,9 +159,12 @@ def _read_kinematics(path: Path, columns: tuple[int, int, int]) -> np.ndarray:
                 f"{path}:{number}: expected {JIGSAWS_COLUMNS} columns, got {len(fields)}"
             )
         try:
-            rows.append([float(fields[c - 1]) for c in columns])
+            values = [float(fields[c - 1]) for c in columns]
         except ValueError:
             raise DataError(f"{path}:{number}: non-numeric field") from None
+        if not all(np.isfinite(values)):
+            raise DataError(f"{path}:{number}: non-finite position (NaN or inf)")
+        rows.append(values)
     if not rows:
         raise DataError(f"{path}: no kinematic samples")
     return np.array(rows)
@@ -177,18 +187,18 @@ def read_jigsaws_task(
     files = {p.stem: p for p in sorted(kinematics.glob("*.txt"))}
     if not files:
         raise DataError(f"{kinematics}: no kinematics files")
-    for number, name in enumerate(labels, start=1):
+    for name, (_, number) in labels.items():
         if name not in files:
-            raise DataError(f"{metas[0]}: trial {name!r} (entry {number}) has no kinematics file")
+            raise DataError(f"{metas[0]}:{number}: trial {name!r} has no kinematics file")
     trials = []
     for name, path in files.items():
         if name not in labels:
             raise DataError(f"{path}: trial {name!r} is not in {metas[0].name}")
-        label = labels[name]
+        label = labels[name][0]
         if label is None:
             continue
         task, _, code = name.rpartition("_")
-        if len(code) < 2 or not code[1:].isdigit():
+        if not task or len(code) < 2 or not code[0].isalpha() or not code[1:].isdigit():
             raise DataError(f"{path}: expected a name like Task_B001 (user letter, repetition)")
         trials.append(
             Trial(
@@ -245,15 +255,35 @@ def read_positions(path: Path, window: int = 600) -> np.ndarray:
     if not path.is_file():
         raise DataError(f"{path}: file not found")
     suffix = path.suffix.lower()
-    try:
-        if suffix == ".npy":
+    if suffix == ".npy":
+        try:
             positions = np.load(path, allow_pickle=False)
-        elif suffix == ".csv":
-            text = path.read_text(errors="replace").splitlines()
-            header = 1 if text and any(c.isalpha() for c in text[0]) else 0
-            positions = np.loadtxt(path, delimiter=",", skiprows=header, ndmin=2)
-        else:
-            raise DataError(f"{path}: expected a .csv or .npy file")
-    except ValueError as exc:
-        raise DataError(f"{path}: cannot read numbers ({exc})") from None
-    return check_positions(positions, window, str(path))
+        except (ValueError, OSError, EOFError):
+            raise DataError(f"{path}: not a valid .npy array file") from None
+        if not isinstance(positions, np.ndarray) or np.iscomplexobj(positions):
+            raise DataError(f"{path}: expected a real-valued T x 3 array")
+    elif suffix == ".csv":
+        lines = [ln for ln in path.read_text(errors="replace").splitlines() if ln.strip()]
+        if lines and not _all_numbers(lines[0]):
+            lines = lines[1:]  # a header line
+        try:
+            positions = np.array(
+                [[float(v) for v in ln.split(",")] for ln in lines] or np.zeros((0, 3))
+            )
+        except ValueError as exc:
+            raise DataError(f"{path}: cannot read numbers ({exc})") from None
+        if len({len(ln.split(",")) for ln in lines}) > 1:
+            raise DataError(f"{path}: rows have different numbers of columns")
+    else:
+        raise DataError(f"{path}: expected a .csv or .npy file")
+    return check_positions(
+        positions.reshape(len(positions), -1) if positions.size else positions, window, str(path)
+    )
+
+
+def _all_numbers(line: str) -> bool:
+    try:
+        [float(v) for v in line.split(",")]
+    except ValueError:
+        return False
+    return True

@@ -9,12 +9,13 @@ first) and put on a log scale, log10(|X| / N + 1e-9 m). The log is needed: the p
 coefficients are ~1e-2 m and tremor's ~1e-5 m, four decades apart; on a linear scale the
 first BatchNorm would see only the path. No per-window normalisation: absolute tremor and
 noise amplitudes are part of skill. The taper keeps the path out of the high bins
-(``tests/test_skillnet.py``).
+(``tests/test_skillnet_model.py``).
 
 CNN, exactly the paper's: block = BatchNorm -> Conv1d -> ReLU.
 block 1: 4 filters, kernel 3, 'same'; block 2: 4 filters, kernel 3, 'same', plus the residual
-(block 1's output is added to block 2's); block 3: 8 filters, kernel 3, stride 2; a dense
-layer to the latent f in R^m (ReLU), and a fully connected layer to 2 logits (expert, novice).
+(block 1's output is added to block 2's); block 3: 8 filters, kernel 3, stride 2 (padding 1:
+300 outputs for N = 600); a dense layer to the latent f in R^m, and a fully connected layer to
+2 logits (expert, novice). The paper names no activation for f; ours is a ReLU.
 """
 
 from __future__ import annotations
@@ -23,6 +24,8 @@ import dataclasses
 
 import torch
 from torch import nn
+
+from skillsim.config import require
 
 EXPERT, NOVICE = 0, 1  # class indices of the logits
 
@@ -38,8 +41,15 @@ class SkillNetConfig:
     log_floor_m: float = 1e-9  # added to |X| / N before the log
 
     def __post_init__(self) -> None:
-        if self.window < 8 or self.latent_dim < 1 or self.channels < 1:
-            raise ValueError(f"invalid SkillNet config {self}")
+        require(8 <= self.window <= 20000, "window", "8 to 20000 samples", self.window)
+        require(
+            self.rate_hz == 30.0, "rate_hz", "30 Hz (the rate SkillNet is built for)", self.rate_hz
+        )
+        require(self.channels == 3, "channels", "3 (x, y, z)", self.channels)
+        require(1 <= self.latent_dim <= 4096, "latent_dim", "1 to 4096", self.latent_dim)
+        require(
+            0 < self.log_floor_m < 1e-3, "log_floor_m", "a small positive length", self.log_floor_m
+        )
 
 
 @dataclasses.dataclass

@@ -26,6 +26,7 @@ from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
 from torch import nn
 
+from skillsim.config import ConfigError, build
 from skillsim.outputs import atomic
 from skillsim.skillnet.data import (
     AXIS_PERMUTATIONS,
@@ -202,7 +203,8 @@ def train(
         if waited >= config.patience:
             history.stopped_early = True
             break
-    assert best_state is not None
+    if best_state is None:
+        raise DataError("the validation loss was never finite: check the data for bad values")
     model.load_state_dict(best_state)
     model.eval()
     return model, history
@@ -243,17 +245,22 @@ def load_checkpoint(path: Path) -> tuple[SkillNet, dict[str, Any]]:
     JSON's model config and the stored tensors.
     """
     path = Path(path)
+    if path.is_dir():  # a `skillsim train --out` folder
+        path = path / "skillnet.safetensors"
     weights, info = path.with_suffix(".safetensors"), path.with_suffix(".json")
     for needed in (weights, info):
         if not needed.is_file():
             raise CheckpointError(f"{needed}: checkpoint file not found")
     try:
         meta = json.loads(info.read_text())
-        config = SkillNetConfig(**meta["model"])
     except (json.JSONDecodeError, UnicodeDecodeError) as exc:
         raise CheckpointError(f"{info}: not valid JSON ({exc})") from None
-    except (KeyError, TypeError, ValueError) as exc:
-        raise CheckpointError(f"{info}: no valid 'model' config ({exc})") from None
+    if not isinstance(meta, dict) or not isinstance(meta.get("model"), dict):
+        raise CheckpointError(f"{info}: no 'model' table")
+    try:
+        config = build(SkillNetConfig, meta["model"], f"{info}: model")
+    except ConfigError as exc:
+        raise CheckpointError(str(exc)) from None
     if meta.get("format") != CHECKPOINT_FORMAT:
         raise CheckpointError(
             f"{info}: format {meta.get('format')!r}, expected {CHECKPOINT_FORMAT!r}"
@@ -272,6 +279,12 @@ def load_checkpoint(path: Path) -> tuple[SkillNet, dict[str, Any]]:
             f"(missing {missing[:3]}, unexpected {extra[:3]})"
         )
     for key, tensor in tensors.items():
+        if tensor.dtype != expected[key].dtype:
+            raise CheckpointError(
+                f"{weights}: tensor {key!r} is {tensor.dtype}, expected {expected[key].dtype}"
+            )
+        if tensor.is_floating_point() and not torch.isfinite(tensor).all():
+            raise CheckpointError(f"{weights}: tensor {key!r} has non-finite values")
         if tensor.shape != expected[key].shape:
             raise CheckpointError(
                 f"{weights}: tensor {key!r} has shape {tuple(tensor.shape)}, the config in "

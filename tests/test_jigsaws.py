@@ -41,6 +41,15 @@ def kinematics(task: Path, name: str) -> Path:
     return task / "kinematics" / "AllGestures" / f"{name}.txt"
 
 
+def set_field(path: Path, line: int, column: int, value: str) -> None:
+    """Replace field ``column`` (zero-based) of line ``line`` (zero-based) of a data file."""
+    lines = path.read_text().splitlines()
+    fields = lines[line].split()
+    fields[column] = value
+    lines[line] = " ".join(fields)
+    path.write_text("\n".join(lines) + "\n")
+
+
 def test_wrong_column_count_names_file_and_line(tmp_path):
     task = copy_fixture(tmp_path)
     path = kinematics(task, "Suturing_E001")
@@ -53,12 +62,7 @@ def test_wrong_column_count_names_file_and_line(tmp_path):
 
 def test_non_numeric_field_names_file_and_line(tmp_path):
     task = copy_fixture(tmp_path)
-    path = kinematics(task, "Suturing_B002")
-    lines = path.read_text().splitlines()
-    fields = lines[3].split()
-    fields[20] = "oops"
-    lines[3] = " ".join(fields)
-    path.write_text("\n".join(lines) + "\n")
+    set_field(kinematics(task, "Suturing_B002"), 3, 20, "oops")
     with pytest.raises(DataError, match=r"Suturing_B002\.txt:4: non-numeric"):
         read_jigsaws(task)
 
@@ -113,11 +117,6 @@ def test_duplicate_meta_entries_nan_positions_and_bad_names_are_errors(tmp_path)
     ):
         read_jigsaws(task)
     meta.write_text(original)
-    path = kinematics(task, "Suturing_E001")
-    lines = path.read_text().splitlines()
-    fields = lines[1].split()
-    fields[20] = "nan"
-    lines[1] = " ".join(fields)
-    path.write_text("\n".join(lines) + "\n")
+    set_field(kinematics(task, "Suturing_E001"), 1, 20, "nan")
     with pytest.raises(DataError, match=r"Suturing_E001\.txt:2: non-finite"):
         read_jigsaws(task)

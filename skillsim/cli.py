@@ -515,7 +515,7 @@ def _load_weights(path: Path | None):
 
 @cli.command()
 @click.argument("file", required=False, type=click.Path(path_type=Path))
-@click.option("--scenario", default="squiggly", show_default=True)
+@click.option("--scenario", help="Simulate this scenario [default: squiggly].")
 @click.option("--hand", type=click.Choice(sorted(PROFILES)), default="right", show_default=True)
 @click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
 @click.option(
@@ -535,7 +535,7 @@ def _load_weights(path: Path | None):
 @click.option("--json", "json_path", type=click.Path(path_type=Path), help="Write the result.")
 def assess(
     file: Path | None,
-    scenario: str,
+    scenario: str | None,
     hand: str,
     seed: int,
     duration: float | None,
@@ -553,8 +553,11 @@ def assess(
     model, _ = _load_weights(weights)
     window = model.config.window
     if file is not None:
+        if scenario is not None:
+            raise SkillsimError("give either FILE or --scenario, not both")
         positions, source = read_positions(file, window), str(file)
     else:
+        scenario = scenario or "squiggly"
         task = scenario_mod.load(scenario)
         config = SessionConfig(
             scenario=task,

@@ -193,3 +193,9 @@ def test_assess_bad_input_is_one_line_and_exit_2(tmp_path, capsys, content, need
     lines = err.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0], err
     assert "Traceback" not in out + err
+
+
+def test_assess_takes_a_file_or_a_scenario_not_both(tmp_path, capsys):
+    np.save(tmp_path / "in.npy", np.zeros((700, 3)))
+    code, _, err = run_cli(["assess", str(tmp_path / "in.npy"), "--scenario", "circle"], capsys)
+    assert code == 2 and "not both" in err

@@ -7,6 +7,8 @@ Everything is read by name (``models/phantom_premium.xml``).
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 
@@ -21,6 +23,13 @@ ORIGIN_SITE = "origin"
 
 #: d(MuJoCo joint angles)/d(Phantom q): yaw = q1, shoulder = q2, elbow = q3 - q2.
 _PHANTOM_TO_MUJOCO = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, -1.0, 1.0]])
+
+
+def _as_slice(indices: list[int]) -> slice | np.ndarray:
+    """A slice for consecutive indices (cheaper to index with on the 1 kHz path)."""
+    if indices == list(range(indices[0], indices[0] + len(indices))):
+        return slice(indices[0], indices[0] + len(indices))
+    return np.array(indices)
 
 
 def load_spec() -> mujoco.MjSpec:
@@ -46,8 +55,8 @@ class Device:
     ) -> None:
         self.model, self.data, self.config, self.rng = model, data, config, rng
         self._qpos = np.array([model.joint(j).qposadr[0] for j in JOINTS])
-        self._dof = np.array([model.joint(j).dofadr[0] for j in JOINTS])
-        self._motors = np.array([model.actuator(a).id for a in MOTORS])
+        self._dof = _as_slice([model.joint(j).dofadr[0] for j in JOINTS])
+        self._motors = _as_slice([model.actuator(a).id for a in MOTORS])
         self._tip = model.site(TIP_SITE).id
         self._jacp = np.zeros((3, model.nv))
 
@@ -105,7 +114,7 @@ class Device:
         so that any |F| <= 8.5 N passes unclipped in every pose (tests/test_model.py).
         """
         force = np.asarray(force, dtype=float)
-        magnitude = float(np.linalg.norm(force))
+        magnitude = math.sqrt(float(force @ force))
         if not np.isfinite(magnitude):
             raise FloatingPointError(f"non-finite device force command {force}")
         if magnitude > self.config.max_force_n:

@@ -319,7 +319,7 @@ class Session:
                     except FloatingPointError as exc:
                         raise self._diverged(trace, i, started, str(exc)) from None
                     total += applied
-                    peak = max(peak, float(np.linalg.norm(applied)))
+                    peak = max(peak, math.sqrt(float(applied @ applied)))
                     hand_ctrl[:] = hand[k]
                     mujoco.mj_step2(m, d)
                 trace.device_force[i] = total / steps

@@ -7,7 +7,6 @@ Bad input ends with a one-line ``skillsim: error: ...`` on stderr and exit code 
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 import shutil
 import subprocess
@@ -25,7 +24,7 @@ from rich.table import Table
 
 from skillsim import scenario as scenario_mod
 from skillsim.config import ConfigError, HandProfile, SkillsimError, replace, to_dict
-from skillsim.outputs import atomic, check_writable
+from skillsim.outputs import check_writable, write_json
 from skillsim.scenario import MAX_DURATION_S
 from skillsim.session import GUIDANCE, SessionConfig, SimulationDiverged, Trace, config_dict
 from skillsim.session import run as run_session
@@ -77,17 +76,6 @@ def sidecar(path: Path) -> Path:
     return path.with_name(f"{path.stem}.config.json")
 
 
-def _progress_bar() -> Progress:
-    return Progress(
-        TextColumn("[bold]simulating"),
-        BarColumn(),
-        TextColumn("{task.completed}/{task.total} samples"),
-        TimeRemainingColumn(),
-        console=stderr,
-        transient=True,
-    )
-
-
 def _print_summary(figures: dict[str, Any]) -> None:
     table = Table(title=f"{figures['scenario']} · {figures['hand']} hand · {figures['guidance']}")
     table.add_column("measure")
@@ -127,11 +115,9 @@ def _write_outputs(
         from skillsim import viz  # rerun is imported only when a recording is asked for
 
         viz.record(trace, record, resolved)
-        with atomic(sidecar(record)) as tmp:
-            tmp.write_text(json.dumps(resolved, indent=2) + "\n")
+        write_json(sidecar(record), resolved)
     if json_path is not None:
-        with atomic(json_path) as tmp:
-            tmp.write_text(json.dumps({**figures, "config": resolved}, indent=2) + "\n")
+        write_json(json_path, {**figures, "config": resolved})
 
 
 def _check_duration(
@@ -223,8 +209,8 @@ def run(
     )
     if spawn and record is None:
         record = Path(tempfile.mkdtemp(prefix="skillsim-")) / "run.rrd"
-    with _progress_bar() as bar:
-        job = bar.add_task("run", total=config.n_samples)
+    with _progress("simulating", "samples") as bar:
+        job = bar.add_task("run", total=config.n_samples, status="")
         try:
             trace = run_session(config, progress=lambda done, _: bar.update(job, completed=done))
         except SimulationDiverged as exc:
@@ -253,43 +239,26 @@ def _progress(label: str, unit: str) -> Progress:
 
 def _synthetic_trials(
     seed: int, subjects: int, test_subjects: int, workers: int, use_cache: bool
-) -> dict[str, list]:
-    """Train / validation / test cohorts of the default synthetic data set (subjects per
-    class; the validation cohort is a sixth of the training one, at least 4)."""
+) -> dict[str, tuple[Any, list]]:
+    """split -> (cohort config, trials) of the default synthetic data set (subjects per class;
+    the validation cohort is a sixth of the training one, at least 4)."""
     from skillsim import cohort
 
+    # the split names seed the cohorts: renaming one changes its subjects
     sizes = {"train": subjects, "val": max(4, subjects // 6), "test": test_subjects}
     out = {}
     for split, count in sizes.items():
         config = cohort.CohortConfig(subjects_per_class=count, seed=seed, split=split)
         with _progress(f"simulating {split} cohort", "trials") as bar:
-            job = bar.add_task(split, total=count * 2 * len(config.tasks), status="")
-            out[split] = cohort.generate(
+            job = bar.add_task(split, total=cohort.n_trials(config), status="")
+            trials = cohort.generate(
                 config,
                 workers=workers,
                 use_cache=use_cache,
                 progress=lambda done, _, job=job: bar.update(job, completed=done),
             )
-        out[f"{split}_config"] = config
+        out[split] = (config, trials)
     return out
-
-
-WINDOW, STRIDE = 600, 30  # SkillNet's window and the training stride, samples
-
-
-def _describe(trials: list, config: Any = None) -> dict[str, Any]:
-    from skillsim.skillnet.model import EXPERT
-
-    labels = {t.subject: t.label for t in trials}
-    return {
-        "subjects": len(labels),
-        "experts": sum(1 for v in labels.values() if v == EXPERT),
-        "novices": sum(1 for v in labels.values() if v != EXPERT),
-        "trials": len(trials),
-        "windows": sum(max(0, (len(t.positions) - WINDOW) // STRIDE + 1) for t in trials),
-        "tasks": sorted({t.task for t in trials}),
-        **({"cohort": to_dict(config)} if config is not None else {}),
-    }
 
 
 @cli.command()
@@ -362,7 +331,9 @@ def train(
 ) -> None:
     """Train SkillNet and write a checkpoint with its JSON."""
     from skillsim.skillnet import train as training
-    from skillsim.skillnet.data import loso_folds, louo_folds, read_jigsaws
+    from skillsim.skillnet.data import DataError, describe, read_jigsaws
+    from skillsim.skillnet.model import SkillNetConfig
+    from skillsim.skillnet.train import compare, cross_validate
 
     if out.exists() and not out.is_dir():
         raise SkillsimError(f"--out {out}: is a file; expected a folder")
@@ -370,16 +341,36 @@ def train(
         raise SkillsimError(f"--out {out}: folder {out.parent} does not exist")
     check_writable(out / "skillnet.safetensors" if out.is_dir() else out, "--out")
     config = training.TrainConfig(seed=seed, **({"epochs": epochs} if epochs else {}))
+    window = SkillNetConfig().window
+
+    def fit(train_trials: list, val_trials: list, label: str, disjoint_by: str = "subject"):
+        with _progress(f"training {label}", "epochs") as bar:
+            job = bar.add_task("train", total=config.epochs, status="")
+
+            def show(epoch: int, total: int, figures: dict[str, float]) -> None:
+                status = f"val loss {figures['val_loss']:.3f} acc {figures['val_accuracy']:.3f}"
+                bar.update(job, completed=epoch, status=status)
+
+            return training.train(
+                train_trials, val_trials, config=config, progress=show, disjoint_by=disjoint_by
+            )
+
     if data_spec == "synthetic":
         sets = _synthetic_trials(seed, subjects, test_subjects, workers, not no_cache)
-        train_set, val_set, test_set = sets["train"], sets["val"], sets["test"]
+        (_, train_set), (_, val_set), (_, test_set) = sets.values()
         description = {
             "source": "synthetic",
-            "train": _describe(train_set, sets["train_config"]),
-            "validation": _describe(val_set, sets["val_config"]),
-            "test": _describe(test_set, sets["test_config"]),
+            **{
+                {"val": "validation"}.get(split, split): {
+                    **describe(trials, window, config.stride),
+                    "cohort": to_dict(cohort_config),
+                }
+                for split, (cohort_config, trials) in sets.items()
+            },
         }
-        folds = None
+        model, history = fit(train_set, val_set, "SkillNet")
+        metrics = compare(model, train_set, test_set, config.stride)
+        rows = [("held-out subjects", metrics)]
     elif data_spec.startswith("jigsaws:"):
         try:
             xyz = tuple(int(c) for c in columns.split(","))
@@ -388,73 +379,23 @@ def train(
         if len(xyz) != 3 or not all(1 <= c <= 76 for c in xyz):
             raise SkillsimError(f"--columns {columns!r}: expected three column numbers 1-76")
         trials = read_jigsaws(Path(data_spec.removeprefix("jigsaws:")), xyz)  # type: ignore[arg-type]
-        if len({t.label for t in trials}) < 2:
-            raise SkillsimError(f"--data {data_spec}: needs both expert and novice trials")
-        folds = (louo_folds if split == "louo" else loso_folds)(trials)
-        group = "users" if split == "louo" else "supertrials"
-        if len(folds) < 2 or (split == "loso" and len(folds) < 3):
-            raise SkillsimError(
-                f"--data {data_spec}: {split.upper()} needs at least {2 if split == 'louo' else 3}"
-                f" {group} (one to test, the rest to train and validate), found {len(folds)}"
+        description = {
+            "source": data_spec,
+            "split": split,
+            "all": describe(trials, window, config.stride),
+        }
+        try:
+            model, history, metrics = cross_validate(
+                trials,
+                split,
+                lambda fit_part, val_part, name: fit(fit_part, val_part, name, "name"),
+                config.stride,
             )
-        description = {"source": data_spec, "split": split, "all": _describe(trials)}
+        except DataError as exc:
+            raise DataError(f"--data {data_spec}: {exc}") from None
+        rows = [(r["fold"], r) for r in metrics["folds"]] + [("mean over folds", metrics["mean"])]
     else:
         raise SkillsimError(f"--data {data_spec!r}: expected 'synthetic' or 'jigsaws:PATH'")
-
-    def fit(train_trials: list, val_trials: list, label: str):
-        with _progress(f"training {label}", "epochs") as bar:
-            job = bar.add_task("train", total=config.epochs, status="")
-
-            def show(epoch: int, total: int, figures: dict[str, float]) -> None:
-                status = f"val loss {figures['val_loss']:.3f} acc {figures['val_accuracy']:.3f}"
-                bar.update(job, completed=epoch, status=status)
-
-            disjoint = "subject" if folds is None else "name"
-            return training.train(
-                train_trials, val_trials, config=config, progress=show, disjoint_by=disjoint
-            )
-
-    rows = []
-    if folds is None:
-        model, history = fit(train_set, val_set, "SkillNet")
-        metrics = {
-            "skillnet": training.evaluate(model, test_set, config.stride),
-            "reference": training.reference_accuracy(train_set, test_set),
-        }
-        rows.append(("held-out subjects", metrics))
-    else:
-        metrics = {"folds": []}
-        for name, train_idx, test_idx in folds:
-            fit_part, val_part = split_validation([trials[i] for i in train_idx], split)
-            if not val_part or not fit_part:
-                raise SkillsimError(
-                    f"--data {data_spec}: fold {name} leaves no trial to "
-                    f"{'validate' if not val_part else 'train'} on (LOUO validates on each "
-                    "training user's last repetition: users need at least two)"
-                )
-            test_part = [trials[i] for i in test_idx]
-            model, history = fit(fit_part, val_part, name)
-            fold = {
-                "fold": name,
-                "skillnet": training.evaluate(model, test_part, config.stride),
-                "reference": training.reference_accuracy(fit_part, test_part),
-            }
-            metrics["folds"].append(fold)
-            rows.append((name, fold))
-        metrics["mean"] = {
-            classifier: {
-                k: float(np.mean([f[classifier][k] for f in metrics["folds"]]))
-                for k in ("window_accuracy", "subject_accuracy")
-            }
-            for classifier in ("skillnet", "reference")
-        }
-        metrics["saved_model"] = f"the model of the last fold ({folds[-1][0]})"
-        rows.append(
-            (
-                "mean over folds",
-                {c: {**v, "windows": "", "subjects": ""} for c, v in metrics["mean"].items()},
-            )
-        )
     meta = {
         "train": to_dict(config),
         "data": description,
@@ -465,14 +406,7 @@ def train(
     out.mkdir(exist_ok=True)
     weights, info = training.save_checkpoint(model, out / "skillnet.safetensors", meta)
     table = Table(title="SkillNet held-out accuracy")
-    for column in (
-        "evaluation",
-        "classifier",
-        "window acc.",
-        "subject acc.",
-        "windows",
-        "subjects",
-    ):
+    for column in ("evaluation", "classifier", "window acc.", "subject acc.", "windows"):
         table.add_column(column)
     for name, result in rows:
         for classifier in ("skillnet", "reference") if report else ("skillnet",):
@@ -482,29 +416,10 @@ def train(
                 classifier,
                 f"{r['window_accuracy']:.3f}",
                 f"{r['subject_accuracy']:.3f}",
-                str(r["windows"]),
-                str(r["subjects"]),
+                str(r.get("windows", "")),
             )
     stdout.print(table)
     stderr.print(f"checkpoint: {weights} (+ {info.name}); best epoch {history.best_epoch}")
-
-
-def split_validation(trials: list, split: str) -> tuple[list, list]:
-    """(fit, validation) parts of a JIGSAWS fold's training trials. JIGSAWS has two experts
-    per task, too few to hold out whole users, so validation takes the last repetition of
-    every training user (LOUO) or the last supertrial (LOSO): the fold's test users or
-    supertrials stay unseen, and no trial is on both sides."""
-    if split == "loso":
-        last = max(t.repetition for t in trials)
-        held = {t.name for t in trials if t.repetition == last}
-    else:
-        last_of = {}
-        for t in trials:
-            last_of[t.subject] = max(last_of.get(t.subject, 0), t.repetition)
-        held = {
-            t.name for t in trials if t.repetition == last_of[t.subject] and last_of[t.subject] > 1
-        }
-    return [t for t in trials if t.name not in held], [t for t in trials if t.name in held]
 
 
 def _load_weights(path: Path | None):
@@ -590,19 +505,8 @@ def assess(
     table.add_row("overall", "", "", f"{overall:.3f}")
     stdout.print(table)
     if json_path is not None:
-        with atomic(json_path) as tmp:
-            tmp.write_text(
-                json.dumps(
-                    {
-                        "expert_prob": overall,
-                        "windows": rows,
-                        "source": source,
-                        "weights": str(weights or "default"),
-                    },
-                    indent=2,
-                )
-                + "\n"
-            )
+        result = {"expert_prob": overall, "windows": rows, "source": source}
+        write_json(json_path, {**result, "weights": str(weights or "default")})
 
 
 def main(argv: list[str] | None = None) -> None:

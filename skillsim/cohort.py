@@ -114,6 +114,12 @@ class CohortConfig:
         require(not unknown, "tasks", "built-in scenario names", unknown)
 
 
+def n_trials(config: CohortConfig) -> int:
+    """Trials the cohort contains."""
+    per_subject = len(config.tasks) * config.trials_per_task
+    return config.subjects_per_class * len(config.classes) * per_subject
+
+
 def _class_seeds(config: CohortConfig, class_index: int) -> list[np.random.SeedSequence]:
     """Seed streams of one class's subjects: disjoint across splits, classes and subjects."""
     tag = int.from_bytes(hashlib.sha256(config.split.encode()).digest()[:4], "little")

@@ -25,7 +25,7 @@ ORIGIN_SITE = "origin"
 _PHANTOM_TO_MUJOCO = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, -1.0, 1.0]])
 
 
-def _as_slice(indices: list[int]) -> slice | np.ndarray:
+def as_slice(indices: list[int]) -> slice | np.ndarray:
     """A slice for consecutive indices (cheaper to index with on the 1 kHz path)."""
     if indices == list(range(indices[0], indices[0] + len(indices))):
         return slice(indices[0], indices[0] + len(indices))
@@ -55,8 +55,8 @@ class Device:
     ) -> None:
         self.model, self.data, self.config, self.rng = model, data, config, rng
         self._qpos = np.array([model.joint(j).qposadr[0] for j in JOINTS])
-        self._dof = _as_slice([model.joint(j).dofadr[0] for j in JOINTS])
-        self._motors = _as_slice([model.actuator(a).id for a in MOTORS])
+        self._dof = as_slice([model.joint(j).dofadr[0] for j in JOINTS])
+        self._motors = as_slice([model.actuator(a).id for a in MOTORS])
         self._tip = model.site(TIP_SITE).id
         self._jacp = np.zeros((3, model.nv))
 

@@ -25,7 +25,7 @@ import numpy as np
 
 from skillsim import metrics, trainee
 from skillsim.config import DeviceConfig, HandProfile, SimConfig, SkillsimError, require, to_dict
-from skillsim.device import ORIGIN_SITE, TIP_SITE, Device, load_spec
+from skillsim.device import ORIGIN_SITE, TIP_SITE, Device, as_slice, load_spec
 from skillsim.scenario import MAX_DURATION_S, Scenario
 
 #: a joint faster than this (rad/s) means the loop has gone unstable
@@ -35,7 +35,9 @@ MAX_TRACKING_ERROR_M = 0.15
 
 
 class SimulationDiverged(SkillsimError):
-    """The state became non-finite or implausibly fast; ``trace`` holds the samples so far."""
+    """The loop went unstable (non-finite state, MuJoCo's bad-acceleration warning, a joint
+    above ``MAX_JOINT_SPEED`` or the stylus ``MAX_TRACKING_ERROR_M`` off the target);
+    ``trace`` holds the samples so far."""
 
     def __init__(self, message: str, trace: Trace) -> None:
         super().__init__(message)
@@ -244,12 +246,11 @@ class Session:
         times = np.arange(n + 1) * config.sim.sample_dt
         self.targets = config.scenario.target(times)
         self.device.place_tip(self.targets[0])
-        hand_ids = [self.model.actuator(a).id for a in trainee.HAND_ACTUATORS]
-        assert hand_ids == list(range(hand_ids[0], hand_ids[0] + 3)), "hand actuators not adjacent"
-        #: views of the hand actuators' ctrl and force: a slice view is the cheapest way to write
-        #: them at every physics step
-        self._hand_ctrl = self.data.ctrl[hand_ids[0] : hand_ids[0] + 3]
-        self._hand_force = self.data.actuator_force[hand_ids[0] : hand_ids[0] + 3]
+        hand = as_slice([self.model.actuator(a).id for a in trainee.HAND_ACTUATORS])
+        assert isinstance(hand, slice), "the hand actuators are added one after the other"
+        #: views of the hand actuators' ctrl and force, written at every physics step
+        self._hand_ctrl = self.data.ctrl[hand]
+        self._hand_force = self.data.actuator_force[hand]
         self.trainee = trainee.Trainee(
             config.hand,
             config.sim,
@@ -328,13 +329,15 @@ class Session:
             if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
                 raise self._diverged(trace, i, started, "non-finite joint state")
             if np.abs(d.qvel).max() > MAX_JOINT_SPEED:
-                raise self._diverged(trace, i, started, "joint speed above 100 rad/s")
+                reason = f"joint speed above {MAX_JOINT_SPEED:g} rad/s"
+                raise self._diverged(trace, i, started, reason)
             if np.linalg.norm(trace.true[i] - trace.target[i]) > MAX_TRACKING_ERROR_M:
                 raise self._diverged(
                     trace,
                     i,
                     started,
-                    "the stylus is more than 150 mm off the target: the trainee's visual feedback "
+                    f"the stylus is more than {1e3 * MAX_TRACKING_ERROR_M:g} mm off the target: "
+                    "the trainee's visual feedback "
                     "loop is unstable for these hand parameters (a soft or heavy hand needs a "
                     "longer correction_time_s)",
                 )

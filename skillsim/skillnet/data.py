@@ -226,6 +226,34 @@ def read_jigsaws(root: Path, columns: tuple[int, int, int] = JIGSAWS_DEFAULT_XYZ
     return [t for task in tasks for t in read_jigsaws_task(task, columns)]
 
 
+def describe(trials: Sequence[Trial], window: int = 600, stride: int = 30) -> dict:
+    """Counts of a data set for a checkpoint's JSON: subjects per class, trials, windows, tasks."""
+    labels = {t.subject: t.label for t in trials}
+    return {
+        "subjects": len(labels),
+        "experts": sum(1 for v in labels.values() if v == EXPERT),
+        "novices": sum(1 for v in labels.values() if v != EXPERT),
+        "trials": len(trials),
+        "windows": sum(max(0, (len(t.positions) - window) // stride + 1) for t in trials),
+        "tasks": sorted({t.task for t in trials}),
+    }
+
+
+def folds(trials: Sequence[Trial], split: str) -> list[tuple[str, list[int], list[int]]]:
+    """The ``split`` ("louo" or "loso") folds of a JIGSAWS data set, checked to be usable:
+    both classes present, and enough users (2) or supertrials (3) to test, train and validate."""
+    if len({t.label for t in trials}) < 2:
+        raise DataError("the data needs both expert and novice trials")
+    chosen = (louo_folds if split == "louo" else loso_folds)(trials)
+    need, group = (2, "users") if split == "louo" else (3, "supertrials")
+    if len(chosen) < need:
+        raise DataError(
+            f"{split.upper()} needs at least {need} {group} (one to test, the rest to train "
+            f"and validate), found {len(chosen)}"
+        )
+    return chosen
+
+
 def louo_folds(trials: Sequence[Trial]) -> list[tuple[str, list[int], list[int]]]:
     """Leave One User Out: one fold per user (8 in JIGSAWS); (name, train, test) indices."""
     return _folds(trials, lambda t: t.subject, "user")

@@ -33,6 +33,7 @@ from skillsim.skillnet.data import (
     DataError,
     Trial,
     WindowSet,
+    folds,
     random_rotations,
     windows_of,
 )
@@ -120,6 +121,69 @@ def reference_accuracy(
     held = windows_of(test, window, stride)
     classifier = LogisticRegression().fit(features(fit.x), (fit.y == EXPERT).astype(float))
     return accuracies(classifier.predict(features(held.x)), held)
+
+
+def compare(
+    model: SkillNet, fit: Sequence[Trial], test: Sequence[Trial], stride: int = 30
+) -> dict[str, dict[str, float]]:
+    """SkillNet and the reference classifier (fitted on ``fit``) on the same held-out trials."""
+    return {
+        "skillnet": evaluate(model, test, stride),
+        "reference": reference_accuracy(fit, test, model.config.window, stride),
+    }
+
+
+def split_validation(trials: Sequence[Trial], split: str) -> tuple[list[Trial], list[Trial]]:
+    """(fit, validation) parts of a JIGSAWS fold's training trials. JIGSAWS has two experts
+    per task, too few to hold out whole users, so validation takes the last repetition of
+    every training user (LOUO) or the last supertrial (LOSO): the fold's test users or
+    supertrials stay unseen, and no trial is on both sides."""
+    if split == "loso":
+        last = max(t.repetition for t in trials)
+        held = {t.name for t in trials if t.repetition == last}
+    else:
+        last_of: dict[str, int] = {}
+        for t in trials:
+            last_of[t.subject] = max(last_of.get(t.subject, 0), t.repetition)
+        held = {
+            t.name for t in trials if t.repetition == last_of[t.subject] and last_of[t.subject] > 1
+        }
+    return [t for t in trials if t.name not in held], [t for t in trials if t.name in held]
+
+
+def cross_validate(
+    trials: Sequence[Trial],
+    split: str,
+    fit: Callable[[list[Trial], list[Trial], str], tuple[SkillNet, History]],
+    stride: int = 30,
+) -> tuple[SkillNet, History, dict[str, Any]]:
+    """Train and test on every ``split`` fold (``skillnet.data.folds``), training with
+    ``fit(fit_trials, validation_trials, fold_name)``. Returns the last fold's model and
+    history and the metrics: per fold, their mean, and which model is the returned one."""
+    results, model, history = [], None, None
+    chosen = folds(trials, split)
+    for name, train_idx, test_idx in chosen:
+        fit_part, val_part = split_validation([trials[i] for i in train_idx], split)
+        if not val_part or not fit_part:
+            missing = "validate" if not val_part else "train"
+            raise DataError(
+                f"fold {name} leaves no trial to {missing} on (LOUO validates on each training "
+                "user's last repetition: users need at least two)"
+            )
+        model, history = fit(fit_part, val_part, name)
+        results.append(
+            {"fold": name, **compare(model, fit_part, [trials[i] for i in test_idx], stride)}
+        )
+    mean = {
+        classifier: {
+            k: float(np.mean([r[classifier][k] for r in results]))
+            for k in ("window_accuracy", "subject_accuracy")
+        }
+        for classifier in ("skillnet", "reference")
+    }
+    assert model is not None and history is not None  # folds() returns at least two folds
+    metrics = {"folds": results, "mean": mean, "saved_model": f"the last fold's ({chosen[-1][0]})"}
+    return model, history, metrics
 
 
 def _augment(x: np.ndarray, rng: np.random.Generator, rotations: bool) -> np.ndarray:

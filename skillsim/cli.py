@@ -23,7 +23,16 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
 from skillsim import scenario as scenario_mod
-from skillsim.config import ConfigError, HandProfile, SkillsimError, replace, to_dict
+from skillsim.config import (
+    ConfigError,
+    GuidanceConfig,
+    HandProfile,
+    PaperTransferConfig,
+    SkillTransferConfig,
+    SkillsimError,
+    replace,
+    to_dict,
+)
 from skillsim.outputs import check_writable, write_json
 from skillsim.scenario import MAX_DURATION_S
 from skillsim.session import GUIDANCE, SessionConfig, SimulationDiverged, Trace, config_dict
@@ -71,6 +80,21 @@ def resolve_hand(
     return base
 
 
+def guidance_config(mentor: str, stiffness: float | None, damping: float | None) -> GuidanceConfig:
+    """The guidance config with the command-line overrides; errors name the flag."""
+    config = GuidanceConfig(mentor=mentor)
+    for flag, key, value in (
+        ("--stiffness", "stiffness_n_m", None if stiffness is None else (stiffness,) * 3),
+        ("--damping", "damping_ns_m", damping),
+    ):
+        if value is not None:
+            try:
+                config = replace(config, "guidance", **{key: value})
+            except ConfigError as exc:
+                raise ConfigError(f"{flag}: {exc}") from None
+    return config
+
+
 def sidecar(path: Path) -> Path:
     """Where the resolved config of the recording ``path`` is saved: ``NAME.config.json``."""
     return path.with_name(f"{path.stem}.config.json")
@@ -87,6 +111,15 @@ def _print_summary(figures: dict[str, Any]) -> None:
         ("approximate entropy", f"{figures['apen']:.3f}"),
         ("mean device force", f"{figures['mean_force_n']:.3f} N"),
         ("peak device force", f"{figures['peak_force_n']:.3f} N"),
+        *(
+            [
+                ("guided samples", f"{100 * figures['guided_fraction']:.0f} %"),
+                ("mean eps (novice probability)", f"{figures['mean_eps']:.3f}"),
+                ("max deviation |C - N|", f"{figures['max_deviation_mm']:.3f} mm"),
+            ]
+            if figures.get("mean_eps") is not None
+            else []
+        ),
         ("sim time", f"{figures['sim_seconds']:.1f} s"),
         ("wall time", f"{figures['wall_seconds']:.2f} s"),
         ("real-time factor", f"{figures['realtime_factor']:.0f}x"),
@@ -156,7 +189,21 @@ def cli() -> None:
     "--scenario", default="squiggly", show_default=True, help="Built-in name or .toml path."
 )
 @click.option("--hand", type=click.Choice(sorted(PROFILES)), default="right", show_default=True)
-@click.option("--guidance", type=click.Choice(sorted(GUIDANCE)), default="none", show_default=True)
+@click.option(
+    "--guidance",
+    type=click.Choice(sorted(GUIDANCE)),
+    default="skill",
+    show_default=True,
+    help="none: the trainee alone; paper: Eq. 6-7; skill: the product's; damping: viscous field.",
+)
+@click.option(
+    "--mentor",
+    default=GuidanceConfig.mentor,
+    show_default=True,
+    help="Library mentor name (see `skillsim transfer --help`) or a .csv/.npy window (m).",
+)
+@click.option("--stiffness", type=float, help="The paper policy's K, N/m (all axes) [100].")
+@click.option("--damping", type=float, help="Damping of skill / damping policies, N s/m [60].")
 @click.option(
     "--duration",
     type=float,
@@ -184,6 +231,9 @@ def run(
     scenario: str,
     hand: str,
     guidance: str,
+    mentor: str,
+    stiffness: float | None,
+    damping: float | None,
     duration: float | None,
     seed: int,
     record: Path | None,
@@ -204,6 +254,7 @@ def run(
         hand_name=hand,
         hand=profile,
         guidance=guidance,
+        guidance_config=guidance_config(mentor, stiffness, damping),
         seed=seed,
         duration_s=duration,
     )

@@ -324,3 +324,136 @@ class HandProfile:
         """(low, high) edges of the tremor band, Hz."""
         half = self.tremor_bandwidth_hz / 2
         return (self.tremor_hz - half, self.tremor_hz + half)
+
+
+@dataclasses.dataclass(frozen=True)
+class PaperTransferConfig:
+    """The paper's skill transfer (Sec. II-B, Eq. 1-5), implemented literally.
+
+    C starts at N; ``iterations`` gradient steps C <- C - ``step`` dL/dC on
+    L = ``alpha`` L_intention + ``beta`` L_skill. The step acts on C in metres: the change per
+    step scales with 1/unit^2, so the paper's lambda = 0.1 is only meaningful with its units
+    (unknown; design.md §2). ``intention``: "trajectory" = ||C - N||, "latent" = ||f_C - f_N||.
+    """
+
+    alpha: float = 1e-3
+    beta: float = 1e-3
+    step: float = 0.1
+    iterations: int = 1
+    intention: typing.Literal["trajectory", "latent"] = "trajectory"
+
+    def __post_init__(self) -> None:
+        for name in ("alpha", "beta", "step"):
+            value = getattr(self, name)
+            require(0 <= value <= 1e6, name, "a number between 0 and 1e6", value)
+        require(1 <= self.iterations <= 1000, "iterations", "1 to 1000", self.iterations)
+
+
+@dataclasses.dataclass(frozen=True)
+class SkillTransferConfig:
+    """The product's skill transfer (``skillsim.transfer``): projected gradient descent on a
+    unit-free smoothness prior plus an optional SkillNet Gram term, toward the mentor's level.
+
+    ``max_deviation_m``: hard bound on |C[t] - N[t]| at every sample (projection).
+    ``target_gain_pct``: the expert-probability gain (percentage points) that, with tremor and
+    noise energy at or below both N's and the mentor's, stops the descent.
+    ``skill_weight``: weight of the Gram skill loss relative to the smoothness prior.
+    ``max_iterations``: iteration cap.
+    """
+
+    max_deviation_m: float = 1e-3
+    target_gain_pct: float = 20.0
+    skill_weight: float = 0.0
+    max_iterations: int = 50
+
+    def __post_init__(self) -> None:
+        require(
+            0 < self.max_deviation_m <= 0.01,
+            "max_deviation_m",
+            "a bound between 0 and 0.01 m",
+            self.max_deviation_m,
+        )
+        require(
+            0 <= self.target_gain_pct <= 100,
+            "target_gain_pct",
+            "0 to 100 percentage points",
+            self.target_gain_pct,
+        )
+        require(0 <= self.skill_weight <= 1e3, "skill_weight", "0 to 1000", self.skill_weight)
+        require(
+            1 <= self.max_iterations <= 1000, "max_iterations", "1 to 1000", self.max_iterations
+        )
+
+
+#: stiffness limit of the guidance spring, N/m (the Phantom's ~3.5 N/mm)
+MAX_GUIDANCE_STIFFNESS = 3500.0
+#: damping limit of the guidance, N s/m
+MAX_GUIDANCE_DAMPING = 100.0
+
+
+@dataclasses.dataclass(frozen=True)
+class GuidanceConfig:
+    """Parameters of the guidance policies (``skillsim.guidance``).
+
+    ``stiffness_n_m``: K = diag(kx, ky, kz) of the ``paper`` policy's spring (Eq. 7), N/m.
+    ``skill_stiffness_n_m``: the ``skill`` policy's spring toward C, N/m (default none: a
+    spring to a causal estimate of the path lags the voluntary motion and raised tracking
+    error; see ``skillsim.guidance``).
+    ``damping_ns_m``: damping of the ``skill`` policy relative to the voluntary velocity
+    (the encoder velocity low-passed at ``voluntary_cutoff_hz``), and of the ``damping``
+    (viscous field) policy, N s/m.
+    ``predictor``: Ĉ[t+1] = 2 C[t] - C[t-1] ("extrapolate", Eq. 6) or the median of the last
+    ``median_k`` points of C ("median").
+    ``mentor``: a name from ``skillsim.mentors`` or the path of a CSV/NPY window.
+    ``update_every``: samples between two transfers of the ``skill`` policy (the reference is
+    carried forward in between); the ``paper`` policy transfers on every sample.
+    ``min_history_s``: the ``skill`` policy starts once this much motion is recorded (shorter
+    windows are padded with their first sample); ``paper`` waits for a full 20 s window.
+    ``energy_tank_j``: capacity of the ``skill`` policy's energy tank, J.
+    """
+
+    stiffness_n_m: tuple[float, float, float] = (100.0, 100.0, 100.0)
+    skill_stiffness_n_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    damping_ns_m: float = 60.0
+    predictor: typing.Literal["extrapolate", "median"] = "extrapolate"
+    median_k: int = 5
+    mentor: str = "squiggly-expert"
+    update_every: int = 15
+    min_history_s: float = 2.0
+    energy_tank_j: float = 0.02
+    voluntary_cutoff_hz: float = 8.0
+    paper: PaperTransferConfig = dataclasses.field(default_factory=PaperTransferConfig)
+    skill: SkillTransferConfig = dataclasses.field(default_factory=SkillTransferConfig)
+
+    def __post_init__(self) -> None:
+        for name in ("stiffness_n_m", "skill_stiffness_n_m"):
+            value = getattr(self, name)
+            require(
+                len(value) == 3 and all(0 <= k <= MAX_GUIDANCE_STIFFNESS for k in value),
+                name,
+                f"three stiffnesses between 0 and {MAX_GUIDANCE_STIFFNESS:g} N/m",
+                value,
+            )
+        require(
+            0 <= self.damping_ns_m <= MAX_GUIDANCE_DAMPING,
+            "damping_ns_m",
+            f"a damping between 0 and {MAX_GUIDANCE_DAMPING:g} N s/m",
+            self.damping_ns_m,
+        )
+        require(1 <= self.median_k <= 60, "median_k", "1 to 60 samples", self.median_k)
+        require(
+            1 <= self.update_every <= 300, "update_every", "1 to 300 samples", self.update_every
+        )
+        require(
+            0.1 <= self.min_history_s <= 20,
+            "min_history_s",
+            "0.1 to 20 s",
+            self.min_history_s,
+        )
+        require(0 <= self.energy_tank_j <= 1, "energy_tank_j", "0 to 1 J", self.energy_tank_j)
+        require(
+            0.5 <= self.voluntary_cutoff_hz <= 8,
+            "voluntary_cutoff_hz",
+            "0.5 to 8 Hz (below the tremor band)",
+            self.voluntary_cutoff_hz,
+        )

@@ -5,6 +5,11 @@ in a band, 8-12 Hz for tremor and >= 13 Hz for noise. Before any FFT each axis i
 (least-squares line) and tapered with a Hann window; otherwise the path itself leaks into the
 high bins (design.md §2). Coefficients are scaled by Parseval so that the band "energy" reads
 as the RMS displacement in that band (m): a sinusoid of RMS r inside the band gives ~r.
+
+Approximate entropy of a trajectory is the mean of the per-axis ApEn, each axis with its own
+tolerance (r = 0.2 std of that axis). Smoothness: SPARC (spectral arc length of the speed
+profile, Balasubramanian et al. 2015) and LDLJ (log dimensionless jerk, Hogan & Sternad 2009);
+both are "higher is smoother" (values closer to zero).
 """
 
 from __future__ import annotations
@@ -86,3 +91,99 @@ def apen_3d(x: np.ndarray, m: int = 2, r_factor: float = 0.2) -> float:
 def rmse(a: np.ndarray, b: np.ndarray) -> float:
     """Root-mean-square Euclidean distance between trajectories ``a`` and ``b`` (N, 3)."""
     return float(np.sqrt(np.mean(np.sum((np.asarray(a) - np.asarray(b)) ** 2, axis=-1))))
+
+
+def deviation(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
+    """Max and RMS of the per-sample Euclidean distance between ``a`` and ``b`` (N, 3); same
+    unit as the inputs."""
+    distance = np.linalg.norm(np.asarray(a) - np.asarray(b), axis=-1)
+    return float(distance.max()), float(np.sqrt(np.mean(distance**2)))
+
+
+def skill_enhancement(expert_before: float, expert_after: float) -> float:
+    """Change of SkillNet's expert probability, in percentage points."""
+    return 100.0 * (expert_after - expert_before)
+
+
+def _speed(x: np.ndarray, rate_hz: float) -> np.ndarray:
+    return np.linalg.norm(np.gradient(np.asarray(x, dtype=float), 1.0 / rate_hz, axis=0), axis=1)
+
+
+def sparc(
+    x: np.ndarray,
+    rate_hz: float,
+    cutoff_hz: float = 10.0,
+    threshold: float = 0.05,
+    pad_level: int = 4,
+) -> float:
+    """Spectral arc length of the speed profile of ``x`` (N, 3) (Balasubramanian et al. 2015).
+
+    The speed's magnitude spectrum (zero-padded to 2^(ceil(log2 N) + ``pad_level``) points,
+    normalised to its DC value) is cut at ``cutoff_hz`` and at the last frequency above
+    ``threshold``; SPARC is minus the arc length of that curve with frequency scaled to
+    [0, 1]. Dimensionless, <= 0; closer to 0 is smoother.
+    """
+    speed = _speed(x, rate_hz)
+    n_fft = int(2 ** (np.ceil(np.log2(len(speed))) + pad_level))
+    freqs = np.fft.rfftfreq(n_fft, 1.0 / rate_hz)
+    magnitude = np.abs(np.fft.rfft(speed, n_fft))
+    if magnitude[0] <= 0:
+        return 0.0  # no motion: perfectly smooth
+    magnitude = magnitude / magnitude[0]
+    keep = np.flatnonzero((freqs <= cutoff_hz) & (magnitude >= threshold))
+    last = keep[-1] if keep.size else 0
+    freqs, magnitude = freqs[: last + 1], magnitude[: last + 1]
+    steps = np.hypot(np.diff(freqs) / freqs[-1], np.diff(magnitude)) if last else np.zeros(0)
+    return -float(np.sum(steps))
+
+
+def ldlj(x: np.ndarray, rate_hz: float) -> float:
+    """Log dimensionless jerk of ``x`` (N, 3) (Hogan & Sternad 2009, speed-normalised form):
+    -ln(T^3 / v_peak^2 * integral |jerk|^2 dt). Closer to 0 is smoother."""
+    dt = 1.0 / rate_hz
+    x = np.asarray(x, dtype=float)
+    velocity = np.gradient(x, dt, axis=0)
+    jerk = np.gradient(np.gradient(velocity, dt, axis=0), dt, axis=0)
+    duration = (len(x) - 1) * dt
+    peak = float(np.max(np.linalg.norm(velocity, axis=1)))
+    integral = float(np.sum(jerk**2) * dt)
+    if peak <= 0 or integral <= 0:
+        return 0.0
+    return -float(np.log(duration**3 / peak**2 * integral))
+
+
+def lowpass(x: np.ndarray, rate_hz: float, cutoff_hz: float, order: int = 4) -> np.ndarray:
+    """Zero-phase low-pass of ``x`` (N, D): Butterworth magnitude response |H|^2 of ``order``
+    applied forward and backward in the frequency domain (the result of a filtfilt), to the
+    detrended signal with odd reflection at both ends; the trend is added back."""
+    x = np.asarray(x, dtype=float)
+    n = x.shape[0]
+    trend = x - detrend(x)
+    residual = x - trend
+    padded = np.concatenate(
+        [
+            2 * residual[:1] - residual[n - 1 : 0 : -1],
+            residual,
+            2 * residual[-1:] - residual[-2::-1],
+        ]
+    )
+    freqs = np.fft.rfftfreq(len(padded), 1.0 / rate_hz)
+    response = 1.0 / (1.0 + (freqs / cutoff_hz) ** (2 * order))
+    filtered = np.fft.irfft(np.fft.rfft(padded, axis=0) * response[:, None], len(padded), axis=0)
+    return filtered[n - 1 : 2 * n - 1] + trend
+
+
+def lowpass_at_deviation(
+    x: np.ndarray, rate_hz: float, max_deviation: float, iterations: int = 40
+) -> tuple[np.ndarray, float]:
+    """The zero-phase :func:`lowpass` of ``x`` (N, 3) whose max deviation from ``x`` is
+    ``max_deviation`` (same unit), by bisection on the cutoff (log scale, 0.1 Hz to
+    Nyquist); returns the filtered signal and the cutoff, Hz."""
+    low, high = 0.1, rate_hz / 2
+    for _ in range(iterations):
+        middle = np.sqrt(low * high)
+        if deviation(lowpass(x, rate_hz, middle), x)[0] > max_deviation:
+            low = middle
+        else:
+            high = middle
+    return lowpass(x, rate_hz, high), float(high)

@@ -24,7 +24,15 @@ import mujoco
 import numpy as np
 
 from skillsim import metrics, trainee
-from skillsim.config import DeviceConfig, HandProfile, SimConfig, SkillsimError, require, to_dict
+from skillsim.config import (
+    DeviceConfig,
+    GuidanceConfig,
+    HandProfile,
+    SimConfig,
+    SkillsimError,
+    require,
+    to_dict,
+)
 from skillsim.device import ORIGIN_SITE, TIP_SITE, Device, as_slice, load_spec
 from skillsim.scenario import MAX_DURATION_S, Scenario
 
@@ -32,6 +40,10 @@ from skillsim.scenario import MAX_DURATION_S, Scenario
 MAX_JOINT_SPEED = 100.0
 #: the stylus this far off the target (m) means the trainee's feedback loop has gone unstable
 MAX_TRACKING_ERROR_M = 0.15
+#: net energy (J) the device may feed into the stylus within ``ENERGY_WINDOW_S`` before the
+#: loop counts as unstable (a stable guidance injects millijoules)
+MAX_INJECTED_ENERGY_J = 0.25
+ENERGY_WINDOW_S = 1.0
 
 
 class SimulationDiverged(SkillsimError):
@@ -79,6 +91,18 @@ class Observation:
     encoder_history: np.ndarray
 
 
+@dataclasses.dataclass(frozen=True)
+class GuidanceStatus:
+    """A policy's state at one sample, for the trace: ``reference`` Ĉ[t+1] (3,) m, ``enhanced``
+    C[t] (3,) m, ``eps`` (novice probability, the impedance scale) and ``deviation_m``
+    (max |C - N| over the enhanced window, m)."""
+
+    reference: np.ndarray
+    enhanced: np.ndarray
+    eps: float
+    deviation_m: float
+
+
 class GuidancePolicy:
     """Base of every guidance policy. Subclasses override :meth:`command` and, for a law that
     must run at the servo rate (e.g. a tremor canceller on the 1 kHz encoder stream), set
@@ -86,9 +110,12 @@ class GuidancePolicy:
 
     name = "base"
     servo_rate = False
+    #: what the policy did at the last sample (None: no guidance yet); recorded in the trace
+    status: GuidanceStatus | None = None
 
     def reset(self, session: Session) -> None:
         """Called once before the first sample."""
+        self.status = None
 
     def command(self, observation: Observation) -> ServoCommand:
         """The servo command until the next sample."""
@@ -105,8 +132,13 @@ class NoGuidance(GuidancePolicy):
 
     name = "none"
 
+    def __init__(self, config: GuidanceConfig | None = None) -> None:
+        self.config = config
 
-GUIDANCE: dict[str, type[GuidancePolicy]] = {"none": NoGuidance}
+
+#: policy name -> factory taking the :class:`GuidanceConfig`; ``skillsim.guidance`` adds its
+#: policies on import (``import skillsim`` does it)
+GUIDANCE: dict[str, Callable[[GuidanceConfig], GuidancePolicy]] = {"none": NoGuidance}
 
 
 # --- configuration and trace -----------------------------------------------------------------
@@ -122,6 +154,7 @@ class SessionConfig:
     sim: SimConfig = dataclasses.field(default_factory=SimConfig)
     device: DeviceConfig = dataclasses.field(default_factory=DeviceConfig)
     guidance: str = "none"
+    guidance_config: GuidanceConfig = dataclasses.field(default_factory=GuidanceConfig)
     seed: int = 0
     duration_s: float | None = None  # None: the scenario's duration
 
@@ -158,6 +191,10 @@ class Trace:
         hand_force: (N, 3) N, hand on stylus at the sample. device_force: (N, 3) N, mean device
         force over the following sample period. joint_angles: (N, 3) rad, Phantom q1, q2, q3.
         peak_force_n: largest device force magnitude at any physics step, N.
+        reference: (N, 3) m, the guidance reference Ĉ[t+1]; enhanced: (N, 3) m, C[t];
+        eps: (N,), the impedance scale; deviation: (N,) m, max |C - N| of the enhanced
+        window. NaN where the policy gave no guidance.
+        device_energy: (N,) J, net energy the device fed into the stylus over the sample.
     """
 
     config: SessionConfig
@@ -169,6 +206,11 @@ class Trace:
     hand_force: np.ndarray
     device_force: np.ndarray
     joint_angles: np.ndarray
+    reference: np.ndarray
+    enhanced: np.ndarray
+    eps: np.ndarray
+    deviation: np.ndarray
+    device_energy: np.ndarray
     peak_force_n: float = 0.0
     wall_seconds: float = 0.0
 
@@ -188,9 +230,11 @@ class Trace:
 
 
 def summary(trace: Trace) -> dict[str, Any]:
-    """The run's headline figures (mm at this edge; energies are band RMS in mm)."""
+    """The run's headline figures (mm at this edge; energies are band RMS in mm). ``mean_eps``
+    and ``max_deviation_mm`` are over the guided samples (None without guidance)."""
     cfg = trace.config
     force = np.linalg.norm(trace.device_force, axis=1)
+    guided = np.isfinite(trace.eps)
     sim_seconds = len(trace.time) * cfg.sim.sample_dt
     return {
         "scenario": cfg.scenario.name,
@@ -206,6 +250,9 @@ def summary(trace: Trace) -> dict[str, Any]:
         "apen": metrics.apen_3d(trace.measured),
         "mean_force_n": float(force.mean()) if force.size else 0.0,
         "peak_force_n": trace.peak_force_n,
+        "guided_fraction": float(guided.mean()) if guided.size else 0.0,
+        "mean_eps": float(trace.eps[guided].mean()) if guided.any() else None,
+        "max_deviation_mm": 1e3 * float(trace.deviation[guided].max()) if guided.any() else None,
     }
 
 
@@ -234,7 +281,9 @@ class Session:
 
     def __init__(self, config: SessionConfig, policy: GuidancePolicy | None = None) -> None:
         self.config = config
-        self.policy = policy if policy is not None else GUIDANCE[config.guidance]()
+        self.policy = (
+            policy if policy is not None else GUIDANCE[config.guidance](config.guidance_config)
+        )
         seeds = np.random.SeedSequence(config.seed).spawn(2)
         spec = load_spec()
         trainee.attach_hand(spec, config.hand, TIP_SITE, ORIGIN_SITE)
@@ -285,7 +334,14 @@ class Session:
             **{k: np.zeros((n, 3)) for k in ("measured", "true", "intent", "hand_force")},
             device_force=np.zeros((n, 3)),
             joint_angles=np.zeros((n, 3)),
+            reference=np.full((n, 3), np.nan),
+            enhanced=np.full((n, 3), np.nan),
+            eps=np.full(n, np.nan),
+            deviation=np.full(n, np.nan),
+            device_energy=np.zeros(n),
         )
+        window = max(1, round(ENERGY_WINDOW_S / cfg.sim.sample_dt))
+        sim_dt = cfg.sim.sim_dt
         hand_ctrl = self._hand_ctrl
         self.policy.reset(self)
         started = time.perf_counter()
@@ -299,6 +355,10 @@ class Session:
             trace.hand_force[i] = self._hand_force
             trace.joint_angles[i] = self.device.joint_angles()
             command = self.policy.command(Observation(i, trace.time[i], trace.measured[: i + 1]))
+            status = self.policy.status
+            if status is not None:
+                trace.reference[i], trace.enhanced[i] = status.reference, status.enhanced
+                trace.eps[i], trace.deviation[i] = status.eps, status.deviation_m
             hand = self.trainee.hand_commands(i, trace.true[i])
             idle = isinstance(command, ForceCommand) and not command.force.any()
             if idle and not self.policy.servo_rate:
@@ -312,6 +372,7 @@ class Session:
             else:
                 device_active = True
                 total = np.zeros(3)
+                energy = 0.0
                 for k in range(steps):
                     mujoco.mj_step1(m, d)  # positions and velocities of this step, fresh
                     force = self._servo(command, d.time)
@@ -320,10 +381,19 @@ class Session:
                     except FloatingPointError as exc:
                         raise self._diverged(trace, i, started, str(exc)) from None
                     total += applied
+                    energy += float(applied @ self._velocity) * sim_dt
                     peak = max(peak, math.sqrt(float(applied @ applied)))
                     hand_ctrl[:] = hand[k]
                     mujoco.mj_step2(m, d)
                 trace.device_force[i] = total / steps
+                trace.device_energy[i] = energy
+                injected = float(trace.device_energy[max(0, i + 1 - window) : i + 1].sum())
+                if injected > MAX_INJECTED_ENERGY_J:
+                    reason = (
+                        f"the guidance fed {injected:.2g} J into the hand within "
+                        f"{ENERGY_WINDOW_S:g} s (limit {MAX_INJECTED_ENERGY_J:g} J): growing energy"
+                    )
+                    raise self._diverged(trace, i, started, reason)
             if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
                 raise self._diverged(trace, i, started, "MuJoCo reported an unstable acceleration")
             if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):

@@ -38,13 +38,14 @@ MOVING_BODIES = ("turret", "upper_arm", "coupler", "forearm", "stylus")
 
 
 def blueprint() -> rrb.Blueprint:
-    """Default layout: the 3-D scene beside three plots."""
+    """Default layout: the 3-D scene beside four plots."""
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Spatial3DView(origin="world", name="Phantom and trainee"),
             rrb.Vertical(
                 rrb.TimeSeriesView(origin="plots/tracking_error_mm", name="Tracking error (mm)"),
                 rrb.TimeSeriesView(origin="plots/force_n", name="Force (N)"),
+                rrb.TimeSeriesView(origin="plots/eps", name="eps (novice probability)"),
                 rrb.TimeSeriesView(origin="plots/joint_angles_deg", name="Joint angles (deg)"),
             ),
             column_shares=[3, 2],
@@ -109,6 +110,34 @@ def _body_poses(joint_angles: np.ndarray) -> tuple[mujoco.MjModel, dict[str, np.
     return model, poses
 
 
+def record_windows(
+    windows: dict[str, np.ndarray], rate_hz: float, path: Path, config: dict[str, Any]
+) -> None:
+    """Write named windows (T, 3) m (e.g. N, C and the low-pass reference of one transfer) as a
+    Rerun recording: a 3-D line strip each and their x, y, z in mm over time."""
+    colors = [[230, 80, 60], [60, 220, 220], [240, 200, 60], [90, 200, 90]]
+    with atomic(path) as tmp:
+        rec = rr.RecordingStream("skillsim-transfer")
+        rec.save(tmp)
+        rec.log("config", rr.TextDocument(json.dumps(config, indent=2)), static=True)
+        rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        for k, (name, window) in enumerate(windows.items()):
+            color = colors[k % len(colors)]
+            rec.log(
+                f"world/{name}",
+                rr.LineStrips3D([window], radii=[0.0002], colors=[color]),
+                static=True,
+            )
+            times = rr.TimeColumn("sim_time", duration=np.arange(len(window)) / rate_hz)
+            entity = f"plots/{name}_mm"
+            rec.log(entity, rr.SeriesLines(names=["x", "y", "z"]), static=True)
+            rec.send_columns(
+                entity, indexes=[times], columns=rr.Scalars.columns(scalars=1e3 * window)
+            )
+        rec.flush()
+        rec.disconnect()
+
+
 def record(trace: Trace, path: Path, config: dict[str, Any]) -> None:
     """Write ``trace`` as a Rerun recording to ``path`` (atomically) with the resolved
     ``config`` embedded as a text document."""
@@ -143,6 +172,27 @@ def _log_trace(rec: rr.RecordingStream, trace: Trace, config: dict[str, Any]) ->
     points("world/stylus/measured", trace.measured, [230, 80, 60], 0.0015)
     points("world/stylus/true", trace.true, [240, 200, 60], 0.0012)
     points("world/hand/intent", trace.intent, [80, 140, 240], 0.0012)
+    guided = np.isfinite(trace.eps)
+    if guided.any():
+        guided_times = rr.TimeColumn("sim_time", duration=trace.time[guided])
+        for entity, positions, color in (
+            ("world/guidance/enhanced", trace.enhanced, [60, 220, 220]),
+            ("world/guidance/reference", trace.reference, [250, 250, 250]),
+        ):
+            rec.log(entity, rr.Points3D.from_fields(radii=[0.0012], colors=[color]), static=True)
+            rec.send_columns(
+                entity,
+                indexes=[guided_times],
+                columns=rr.Points3D.columns(positions=positions[guided]),
+            )
+        for entity, values, names in (
+            ("plots/eps", trace.eps[guided, None], ["eps (novice probability)"]),
+            ("plots/deviation_mm", 1e3 * trace.deviation[guided, None], ["max |C - N|"]),
+        ):
+            rec.log(entity, rr.SeriesLines(names=names), static=True)
+            rec.send_columns(
+                entity, indexes=[guided_times], columns=rr.Scalars.columns(scalars=values)
+            )
     for name, positions, color in (
         ("measured", trace.measured, [230, 80, 60]),
         ("true", trace.true, [240, 200, 60]),

@@ -1,0 +1,217 @@
+"""Skill execution (paper Sec. II-C, Eq. 6-7): guidance policies built on the skill transfer.
+
+``paper`` (exact). On every sample with a full window: the last 600 encoder samples N are
+transferred into C (``config.paper``); the next reference is Ĉ[t+1] = 2 C[t] - C[t-1]
+(Eq. 6) or the median of the last ``median_k`` points of C; eps = SkillNet's novice
+probability of N; the servo applies F = eps K (Ĉ[t+1] - x_enc) (Eq. 7) at every physics step
+against the current encoder reading, the reference held for the sample period.
+Stability: with C ≈ N, F ≈ eps K (N[t] - N[t-1]) ≈ eps K dt v pushes the hand along its own
+motion, a negative damping of eps K dt (dt = sample period). The hand's damping B_h
+dissipates at most B_h v^2, so the loop is unstable once eps K > B_h / dt, i.e. about
+6.5 N s/m x 30 Hz ≈ 200 N/m for the default hand (the prototype in design.md §2 found 200).
+
+``skill`` (the product's). The same structure (SkillNet transfer -> reference -> variable
+impedance scaled by eps), made stable and useful without knowing the target path:
+
+* C comes from the product transfer (``config.skill``): N smoothed by the minimum-jerk prior
+  within the deviation bound, until SkillNet rates it expert and its tremor is at the
+  mentor's level. It is recomputed every ``update_every`` samples (on the window padded
+  with its first sample while fewer than 600 exist, from ``min_history_s``).
+* The voluntary velocity v_vol is the encoder velocity low-passed (one pole) at
+  ``voluntary_cutoff_hz`` at the servo rate. The reference starts at C[t] at each transfer and
+  moves with v_vol between transfers: r' = v_vol.
+* F = eps [K_s (r - x_enc) + B (v_vol - v_enc)]: the damper acts on the motion above the
+  voluntary band (tremor, jitter), not on the voluntary motion; K_s =
+  ``skill_stiffness_n_m`` pulls toward the enhanced path.
+* What we measured (left-hand squiggly, seeds 2-5, ``update_every`` 15): B = 60 N s/m with a
+  6 / 8 Hz cutoff cut tremor energy 26 / 27 % at +16 / +9 % tracking error; a spring to C of
+  K_s = 20 N/m added 7-11 points of tracking error for < 1 point less tremor. C, refreshed at
+  2 Hz from a causal window, lags the voluntary motion; the default is therefore K_s = 0, and
+  the transfer's role in the force is eps (SkillNet on N) and the reference it records.
+* Passivity by an energy tank (Ferraguti et al. 2013): the device may put at most
+  ``energy_tank_j`` more energy into the stylus than it has taken out. At each physics step
+  the power F·v_enc is drawn from the tank; when it would run dry the force component along
+  v_enc is cut so that the tank stays >= 0; dissipation refills it up to its capacity. The
+  hand (mass, damper, spring to its intent) is passive, so the coupled loop cannot gain
+  energy without bound at any K and B: stable at every allowed gain
+  (``tests/test_guidance.py`` runs the largest ones).
+
+``damping``: a viscous field F = -B v_enc, the classic reference.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from skillsim import mentors, session
+from skillsim.config import GuidanceConfig
+from skillsim.session import (
+    ForceCommand,
+    GuidancePolicy,
+    GuidanceStatus,
+    ImpedanceCommand,
+    Observation,
+    ServoCommand,
+    Session,
+)
+from skillsim.skillnet.model import SkillNet
+from skillsim.skillnet.train import DEFAULT_WEIGHTS, load_checkpoint
+from skillsim.transfer import SkillTransfer, TransferConfig
+
+
+def extrapolate(enhanced: np.ndarray) -> np.ndarray:
+    """Eq. 6: Ĉ[t+1] = 2 C[t] - C[t-1] of ``enhanced`` (T, 3); (3,)."""
+    return 2.0 * enhanced[-1] - enhanced[-2]
+
+
+def median_of_last(enhanced: np.ndarray, k: int) -> np.ndarray:
+    """The per-axis median of the last ``k`` points of ``enhanced`` (T, 3); (3,)."""
+    return np.median(enhanced[-k:], axis=0)
+
+
+def predict(enhanced: np.ndarray, config: GuidanceConfig) -> np.ndarray:
+    """The next reference point Ĉ[t+1] (3,) from C (T, 3) with ``config.predictor``."""
+    if config.predictor == "median":
+        return median_of_last(enhanced, config.median_k)
+    return extrapolate(enhanced)
+
+
+def load_skillnet(path: str | Path | None = None) -> SkillNet:
+    """The SkillNet checkpoint at ``path`` (default: the shipped weights), in eval mode."""
+    model, _ = load_checkpoint(DEFAULT_WEIGHTS if path is None else path)
+    return model
+
+
+class _TransferPolicy(GuidancePolicy):
+    """Shared set-up of the policies that run a skill transfer."""
+
+    def __init__(
+        self,
+        config: GuidanceConfig,
+        transfer: TransferConfig,
+        stiffness: tuple[float, float, float],
+        model: SkillNet | None = None,
+        mentor: np.ndarray | None = None,
+    ) -> None:
+        self.config = config
+        self.model = model if model is not None else load_skillnet()
+        window = self.model.config.window
+        mentor = mentor if mentor is not None else mentors.load(config.mentor, window)
+        self.transfer = SkillTransfer(self.model, mentor, transfer)
+        self.window = window
+        self.stiffness = np.asarray(stiffness, dtype=float)
+
+    def _enhance(self, history: np.ndarray) -> tuple[np.ndarray, float, float]:
+        """C (T, 3), eps and the max deviation (m) for the newest window of ``history``."""
+        recent = history[-self.window :]
+        if len(recent) < self.window:
+            pad = np.repeat(recent[:1], self.window - len(recent), axis=0)
+            recent = np.concatenate([pad, recent])
+        result = self.transfer(recent)
+        deviation = float(np.max(np.linalg.norm(result.enhanced - recent, axis=1)))
+        return result.enhanced, 1.0 - result.expert_before, deviation
+
+
+class PaperGuidance(_TransferPolicy):
+    """Eq. 6-7 with the paper's transfer; see the module docstring."""
+
+    name = "paper"
+
+    def __init__(self, config: GuidanceConfig, model=None, mentor=None) -> None:
+        super().__init__(config, config.paper, config.stiffness_n_m, model, mentor)
+
+    def command(self, observation: Observation) -> ServoCommand:
+        history = observation.encoder_history
+        if len(history) < self.window:
+            return ForceCommand(np.zeros(3))
+        enhanced, eps, deviation = self._enhance(history)
+        reference = predict(enhanced, self.config)
+        self.status = GuidanceStatus(reference, enhanced[-1], eps, deviation)
+        return ImpedanceCommand(
+            reference=reference, stiffness=eps * self.stiffness, damping=np.zeros(3)
+        )
+
+
+class SkillGuidance(_TransferPolicy):
+    """The product's stable variable impedance; see the module docstring."""
+
+    name = "skill"
+    servo_rate = True
+
+    def __init__(self, config: GuidanceConfig, model=None, mentor=None) -> None:
+        super().__init__(config, config.skill, config.skill_stiffness_n_m, model, mentor)
+        self.damping = config.damping_ns_m
+
+    def reset(self, session: Session) -> None:
+        super().reset(session)
+        self.sample_dt = session.config.sim.sample_dt
+        self.sim_dt = session.config.sim.sim_dt
+        self.min_samples = max(3, round(self.config.min_history_s / self.sample_dt))
+        self.tank = self.config.energy_tank_j
+        self.active = False
+        self.eps = 0.0
+        self.reference = np.zeros(3)
+        self.voluntary = np.zeros(3)
+        self.voluntary_alpha = 1.0 - np.exp(
+            -2 * np.pi * self.config.voluntary_cutoff_hz * self.sim_dt
+        )
+
+    def command(self, observation: Observation) -> ServoCommand:
+        history = observation.encoder_history
+        if len(history) < self.min_samples:
+            return ForceCommand(np.zeros(3))
+        due = (observation.index - self.min_samples + 1) % self.config.update_every == 0
+        if due or not self.active:
+            enhanced, self.eps, deviation = self._enhance(history)
+            self.reference = enhanced[-1].copy()
+            self.active = True
+            point = enhanced[-1]
+        else:
+            deviation = self.status.deviation_m
+            point = self.status.enhanced
+        self.status = GuidanceStatus(self.reference.copy(), point, self.eps, deviation)
+        return ForceCommand(np.zeros(3))
+
+    def servo_force(self, encoder: np.ndarray, velocity: np.ndarray, t: float) -> np.ndarray:
+        if not self.active:
+            return np.zeros(3)
+        self.voluntary += self.voluntary_alpha * (velocity - self.voluntary)
+        self.reference += self.voluntary * self.sim_dt
+        force = self.eps * (
+            self.stiffness * (self.reference - encoder) + self.damping * (self.voluntary - velocity)
+        )
+        return self._passive(force, velocity)
+
+    def _passive(self, force: np.ndarray, velocity: np.ndarray) -> np.ndarray:
+        """``force`` limited by the energy tank; updates the tank."""
+        power = float(force @ velocity)
+        if power * self.sim_dt > self.tank:
+            speed2 = float(velocity @ velocity)
+            allowed = self.tank / self.sim_dt
+            force = force - (power - allowed) / speed2 * velocity  # speed2 > 0 since power > 0
+            power = allowed
+        self.tank = min(self.config.energy_tank_j, self.tank - power * self.sim_dt)
+        return force
+
+
+class DampingGuidance(GuidancePolicy):
+    """A viscous field F = -B v_enc (B = ``damping_ns_m``), the classic reference."""
+
+    name = "damping"
+
+    def __init__(self, config: GuidanceConfig) -> None:
+        self.command_ = ImpedanceCommand(
+            reference=np.zeros(3),
+            stiffness=np.zeros(3),
+            damping=np.full(3, config.damping_ns_m),
+        )
+
+    def command(self, observation: Observation) -> ServoCommand:
+        return self.command_
+
+
+session.GUIDANCE.update(
+    {"paper": PaperGuidance, "skill": SkillGuidance, "damping": DampingGuidance}
+)

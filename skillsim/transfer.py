@@ -1,0 +1,284 @@
+"""Skill transfer: turn the trainee's window N into an enhanced window C using a mentor's E.
+
+Two methods, kept apart:
+
+``paper`` (Sec. II-B, Eq. 1-5, exact). C starts at N and takes ``iterations`` plain gradient
+steps C <- C - lambda dL/dC on L = alpha L_intention + beta L_skill, C in metres.
+
+* L_skill = sum over SkillNet's three feature maps (block 1, block 2 after the residual,
+  block 3) of the Frobenius distance ||G(F_E) - G(F_C)||, with the Gram matrix
+  G(F) = F F^T / L of a (channels, L) map, i.e. normalised by the map's length L (so each
+  entry is the mean product of two channels, as in Gatys et al. up to a constant).
+* L_intention = ||C - N|| (Frobenius, m; "trajectory") or ||f_C - f_N|| (latent vectors).
+  The trajectory form's gradient is zero at C = N, so alpha does nothing on the first step.
+* The step acts on metres: with the paper's lambda = 0.1 one step moves C by millimetres
+  (design.md §2). Nothing bounds the deviation; it is reported.
+
+``skill`` (the product's). What the prototype and our measurements showed: SkillNet's Gram
+and classifier gradients raise the expert probability by adding high-frequency content, not
+by removing tremor. The product therefore descends a unit-free smoothness prior, the
+minimum-jerk energy J(C) = ||D3 C||^2 / ||D3 N||^2 (D3 = third difference along time; Flash &
+Hogan), plus ``skill_weight`` times the Gram loss above normalised by its value at N. Steps are
+in mm with the exact step 1 / Lipschitz(J) (independent of the units of C); after every step
+C is projected onto |C[t] - N[t]| <= ``max_deviation_m`` (the intention constraint, hard).
+SkillNet judges every iterate; the descent stops when the expert probability has gained
+``target_gain_pct`` points and C's tremor and noise energy are at or below both N's and the
+mentor's ("target"), when the projection becomes active ("deviation bound"), or at
+``max_iterations`` ("iteration cap").
+
+Windows are (T, 3) positions in metres at 30 Hz, T = SkillNet's window (600).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import torch
+
+from skillsim import metrics
+from skillsim.config import PaperTransferConfig, SkillTransferConfig
+from skillsim.skillnet.data import DataError, check_positions
+from skillsim.skillnet.model import EXPERT, SkillNet
+
+TransferConfig = PaperTransferConfig | SkillTransferConfig
+
+STOP_TARGET = "target"
+STOP_BOUND = "deviation bound"
+STOP_CAP = "iteration cap"
+STOP_ITERATIONS = "iterations done"  # the paper's fixed iteration count
+
+#: 3rd-difference operator's largest squared singular value (|1 - 3 + 3 - 1| pattern: 2^6)
+_JERK_LIPSCHITZ = 64.0
+
+
+@dataclasses.dataclass(frozen=True)
+class TransferResult:
+    """One transfer. ``enhanced``: C (T, 3) m. ``expert_before`` / ``expert_after``: SkillNet's
+    P(expert) of N and C. ``iterations``: gradient steps taken. ``stop_reason``: which stop
+    fired (``STOP_*``)."""
+
+    enhanced: np.ndarray
+    expert_before: float
+    expert_after: float
+    iterations: int
+    stop_reason: str
+
+    @property
+    def skill_enhancement_pct(self) -> float:
+        """Gain of P(expert), percentage points."""
+        return metrics.skill_enhancement(self.expert_before, self.expert_after)
+
+
+def check_window(window: np.ndarray, length: int, source: str) -> np.ndarray:
+    """A (``length``, 3) finite window in m as float64, or :class:`DataError` naming ``source``."""
+    window = check_positions(window, length, source)
+    if window.shape[0] != length:
+        raise DataError(
+            f"{source}: {window.shape[0]} samples; a window is exactly {length} "
+            f"({length / 30:.0f} s at 30 Hz)"
+        )
+    return window
+
+
+def gram(feature: torch.Tensor) -> torch.Tensor:
+    """Gram matrices (B, c, c) of feature maps (B, c, L), normalised by L."""
+    return feature @ feature.transpose(1, 2) / feature.shape[-1]
+
+
+def _as_batch(window: np.ndarray | torch.Tensor) -> torch.Tensor:
+    """(T, 3) m -> (1, 3, T) float32."""
+    return torch.as_tensor(np.asarray(window).T[None], dtype=torch.float32)
+
+
+def _frobenius(x: torch.Tensor) -> torch.Tensor:
+    """||x||, with the subgradient 0 at x = 0."""
+    return torch.linalg.vector_norm(x.flatten())
+
+
+class SkillTransfer:
+    """Transfer with a fixed SkillNet ``model`` and mentor window ``mentor`` (T, 3) m.
+
+    The mentor's Gram matrices and band energies are computed once; :meth:`__call__` enhances
+    one trainee window.
+    """
+
+    def __init__(self, model: SkillNet, mentor: np.ndarray, config: TransferConfig) -> None:
+        self.model = model.eval()
+        for parameter in self.model.parameters():
+            parameter.requires_grad_(False)
+        self.window = model.config.window
+        self.rate_hz = model.config.rate_hz
+        self.config = config
+        self.mentor = check_window(mentor, self.window, "mentor")
+        with torch.no_grad():
+            out = self.model(_as_batch(self.mentor))
+        self.mentor_grams = [gram(f) for f in out.features]
+        self.mentor_expert = float(out.expert_prob[0])
+        self.mentor_tremor = metrics.tremor_energy(self.mentor, self.rate_hz)
+        self.mentor_noise = metrics.noise_energy(self.mentor, self.rate_hz)
+
+    def expert_probability(self, window: np.ndarray) -> float:
+        """SkillNet's P(expert) of one window (T, 3) m."""
+        with torch.no_grad():
+            return float(self.model(_as_batch(window)).probs[0, EXPERT])
+
+    def skill_loss(self, features: tuple[torch.Tensor, ...]) -> torch.Tensor:
+        """L_skill: sum of Frobenius distances between the mentor's and ``features``' Grams."""
+        return sum(
+            _frobenius(gram(f) - g) for f, g in zip(features, self.mentor_grams, strict=True)
+        )
+
+    def __call__(self, window: np.ndarray) -> TransferResult:
+        """Enhance the trainee window ``window`` (T, 3) m."""
+        trainee = check_window(window, self.window, "trainee window")
+        if isinstance(self.config, PaperTransferConfig):
+            return self._paper(trainee)
+        return self._skill(trainee)
+
+    # --- the paper's method ------------------------------------------------------------------
+
+    def _paper(self, trainee: np.ndarray) -> TransferResult:
+        cfg = self.config
+        assert isinstance(cfg, PaperTransferConfig)
+        target = _as_batch(trainee)
+        with torch.no_grad():
+            start = self.model(target)
+        current = target.clone()
+        for _ in range(cfg.iterations):
+            current.requires_grad_(True)
+            out = self.model(current)
+            if cfg.intention == "trajectory":
+                intention = _frobenius(current - target)
+            else:
+                intention = _frobenius(out.latent - start.latent)
+            loss = cfg.alpha * intention + cfg.beta * self.skill_loss(out.features)
+            (gradient,) = torch.autograd.grad(loss, current)
+            current = (current - cfg.step * gradient).detach()
+        enhanced = current[0].T.double().numpy()
+        if not np.isfinite(enhanced).all():
+            raise FloatingPointError("the paper transfer produced a non-finite window")
+        return TransferResult(
+            enhanced=enhanced,
+            expert_before=float(start.probs[0, EXPERT]),
+            expert_after=self.expert_probability(enhanced),
+            iterations=cfg.iterations,
+            stop_reason=STOP_ITERATIONS,
+        )
+
+    # --- the product's method ----------------------------------------------------------------
+
+    def _skill(self, trainee: np.ndarray) -> TransferResult:
+        cfg = self.config
+        assert isinstance(cfg, SkillTransferConfig)
+        trainee_mm = 1e3 * trainee
+        bound_mm = 1e3 * cfg.max_deviation_m
+        jerk_trainee = float(np.sum(np.diff(trainee_mm, 3, axis=0) ** 2))
+        if jerk_trainee <= 0:  # a polynomial of degree < 3: nothing to smooth
+            jerk_trainee = 1.0
+        step = jerk_trainee / (2 * _JERK_LIPSCHITZ)  # 1 / Lipschitz constant of J's gradient
+        skill_scale = None
+        if cfg.skill_weight > 0:
+            with torch.no_grad():
+                features = self.model(_as_batch(trainee)).features
+            skill_scale = float(self.skill_loss(features)) or 1.0
+        tremor_goal = min(metrics.tremor_energy(trainee, self.rate_hz), self.mentor_tremor)
+        noise_goal = min(metrics.noise_energy(trainee, self.rate_hz), self.mentor_noise)
+        expert_before = self.expert_probability(trainee)
+        current = trainee_mm.copy()
+        expert_now, reason, done = expert_before, STOP_CAP, cfg.max_iterations
+        for iteration in range(1, cfg.max_iterations + 1):
+            gradient = _jerk_gradient(current) / jerk_trainee
+            if skill_scale is not None:
+                gradient += cfg.skill_weight * self._skill_gradient(current) / skill_scale
+            current = _project(current - step * gradient, trainee_mm, bound_mm)
+            enhanced = 1e-3 * current
+            expert_now = self.expert_probability(enhanced)
+            if (
+                metrics.skill_enhancement(expert_before, expert_now) >= cfg.target_gain_pct
+                and metrics.tremor_energy(enhanced, self.rate_hz) <= tremor_goal
+                and metrics.noise_energy(enhanced, self.rate_hz) <= noise_goal
+            ):
+                reason, done = STOP_TARGET, iteration
+                break
+            if np.max(np.linalg.norm(current - trainee_mm, axis=1)) >= bound_mm * (1 - 1e-9):
+                reason, done = STOP_BOUND, iteration
+                break
+        return TransferResult(
+            enhanced=1e-3 * current,
+            expert_before=expert_before,
+            expert_after=expert_now,
+            iterations=done,
+            stop_reason=reason,
+        )
+
+    def _skill_gradient(self, current_mm: np.ndarray) -> np.ndarray:
+        """d L_skill / d C (T, 3), C in mm."""
+        current = torch.tensor(current_mm.T[None], dtype=torch.float32, requires_grad=True)
+        loss = self.skill_loss(self.model(current * 1e-3).features)
+        (gradient,) = torch.autograd.grad(loss, current)
+        return gradient[0].T.double().numpy()
+
+
+def _jerk_gradient(x: np.ndarray) -> np.ndarray:
+    """Gradient (T, 3) of ||D3 x||^2 along axis 0: 2 D3^T D3 x."""
+    jerk = np.diff(x, 3, axis=0)
+    out = np.zeros_like(x)
+    for offset, coefficient in enumerate((-1.0, 3.0, -3.0, 1.0)):
+        out[offset : offset + len(jerk)] += coefficient * jerk
+    return 2.0 * out
+
+
+def _project(x: np.ndarray, centre: np.ndarray, radius: float) -> np.ndarray:
+    """``x`` (T, 3) with every row moved into the ball of ``radius`` around ``centre``'s row."""
+    delta = x - centre
+    norm = np.linalg.norm(delta, axis=1, keepdims=True)
+    scale = np.minimum(1.0, radius / np.maximum(norm, 1e-300))
+    return centre + delta * scale
+
+
+def window_metrics(window: np.ndarray, rate_hz: float, expert_prob: float) -> dict[str, float]:
+    """The evaluation measures of one window (T, 3) m: ApEn, tremor and noise energy (band
+    RMS, mm), SPARC, LDLJ and SkillNet's expert probability."""
+    return {
+        "expert_prob": expert_prob,
+        "apen": metrics.apen_3d(window),
+        "tremor_mm": 1e3 * metrics.tremor_energy(window, rate_hz),
+        "noise_mm": 1e3 * metrics.noise_energy(window, rate_hz),
+        "sparc": metrics.sparc(window, rate_hz),
+        "ldlj": metrics.ldlj(window, rate_hz),
+    }
+
+
+def evaluate(transfer: SkillTransfer, trainee: np.ndarray) -> dict[str, object]:
+    """Run ``transfer`` on ``trainee`` (T, 3) m and compare N, C and the zero-phase low-pass of
+    N at C's max deviation. Returns the flat figures (``skill_enhancement_pct``,
+    ``max_deviation_mm``, ``apen_before`` ...) and the three windows' measures under
+    ``"windows"`` (``N``, ``C``, ``lowpass``), plus the enhanced window under ``"enhanced"``."""
+    trainee = check_window(trainee, transfer.window, "trainee window")
+    result = transfer(trainee)
+    rate = transfer.rate_hz
+    max_dev, rms_dev = metrics.deviation(result.enhanced, trainee)
+    lowpassed, cutoff = metrics.lowpass_at_deviation(trainee, rate, max_dev)
+    lowpass_prob = transfer.expert_probability(lowpassed)
+    before = window_metrics(trainee, rate, result.expert_before)
+    after = window_metrics(result.enhanced, rate, result.expert_after)
+    reference = window_metrics(lowpassed, rate, lowpass_prob)
+    return {
+        "skill_enhancement_pct": result.skill_enhancement_pct,
+        "max_deviation_mm": 1e3 * max_dev,
+        "rms_deviation_mm": 1e3 * rms_dev,
+        "apen_before": before["apen"],
+        "apen_after": after["apen"],
+        "tremor_before": before["tremor_mm"],
+        "tremor_after": after["tremor_mm"],
+        "noise_before": before["noise_mm"],
+        "noise_after": after["noise_mm"],
+        "stop_reason": result.stop_reason,
+        "iterations": result.iterations,
+        "lowpass_cutoff_hz": cutoff,
+        "lowpass_enhancement_pct": metrics.skill_enhancement(result.expert_before, lowpass_prob),
+        "windows": {"N": before, "C": after, "lowpass": reference},
+        "enhanced": result.enhanced,
+        "lowpassed": lowpassed,
+    }

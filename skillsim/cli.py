@@ -28,8 +28,8 @@ from skillsim.config import (
     GuidanceConfig,
     HandProfile,
     PaperTransferConfig,
-    SkillTransferConfig,
     SkillsimError,
+    SkillTransferConfig,
     replace,
     to_dict,
 )
@@ -203,7 +203,7 @@ def cli() -> None:
     help="Library mentor name (see `skillsim transfer --help`) or a .csv/.npy window (m).",
 )
 @click.option("--stiffness", type=float, help="The paper policy's K, N/m (all axes) [100].")
-@click.option("--damping", type=float, help="Damping of skill / damping policies, N s/m [60].")
+@click.option("--damping", type=float, help="Damping of skill / damping policies, N s/m [40].")
 @click.option(
     "--duration",
     type=float,
@@ -558,6 +558,137 @@ def assess(
     if json_path is not None:
         result = {"expert_prob": overall, "windows": rows, "source": source}
         write_json(json_path, {**result, "weights": str(weights or "default")})
+
+
+@cli.command()
+@click.option("--scenario", default="squiggly", show_default=True, help="Built-in name or path.")
+@click.option("--hand", type=click.Choice(sorted(PROFILES)), default="left", show_default=True)
+@click.option("--method", type=click.Choice(["paper", "skill"]), default="skill", show_default=True)
+@click.option(
+    "--mentor",
+    default=GuidanceConfig.mentor,
+    show_default=True,
+    help="A library mentor (TASK-expert or TASK-right, TASK a built-in scenario) or a "
+    ".csv/.npy file of positions (m, 30 Hz) whose first 20 s are the window.",
+)
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
+@click.option(
+    "--start",
+    type=click.FloatRange(min=0),
+    default=20.0,
+    show_default=True,
+    help="Start of the trainee's 20 s window in the simulated trial, s.",
+)
+@click.option("--weights", type=click.Path(path_type=Path), help="A SkillNet checkpoint.")
+@click.option("--record", type=click.Path(path_type=Path), help="Write N, C, low-pass as .rrd.")
+@click.option("--json", "json_path", type=click.Path(path_type=Path), help="Write the figures.")
+def transfer(
+    scenario: str,
+    hand: str,
+    method: str,
+    mentor: str,
+    seed: int,
+    start: float,
+    weights: Path | None,
+    record: Path | None,
+    json_path: Path | None,
+) -> None:
+    """Enhance one 20 s window of a simulated trainee with a mentor's skill; print the measures
+    of N, C and a zero-phase low-pass of N at the same max deviation."""
+    from skillsim import mentors
+    from skillsim import transfer as transfer_mod
+
+    _check_outputs(record, json_path)
+    model, _ = _load_weights(weights)
+    window, rate = model.config.window, model.config.rate_hz
+    task = scenario_mod.load(scenario)
+    config = SessionConfig(
+        scenario=task,
+        hand_name=hand,
+        hand=task.hand(PROFILES[hand]),
+        seed=seed,
+        duration_s=max(1.0, start + window / rate),
+    )
+    if config.n_samples > task.timing.duration_s / config.sim.sample_dt + 1e-9:
+        raise SkillsimError(
+            f"--start {start:g}: the window must end within the scenario's "
+            f"{task.timing.duration_s:g} s"
+        )
+    first = round(start * rate)
+    trainee = run_session(config).measured[first : first + window]
+    method_config = PaperTransferConfig() if method == "paper" else SkillTransferConfig()
+    engine = transfer_mod.SkillTransfer(model, mentors.load(mentor, window), method_config)
+    figures = transfer_mod.evaluate(engine, trainee)
+    enhanced, lowpassed = figures.pop("enhanced"), figures.pop("lowpassed")
+    table = Table(title=f"skill transfer · {method} · {scenario} · {hand} hand · mentor {mentor}")
+    for column in ("measure", "N (trainee)", "C (enhanced)", "low-pass of N"):
+        table.add_column(column, justify="right")
+    windows = figures["windows"]
+    for key, label, fmt in (
+        ("expert_prob", "expert probability", "{:.3f}"),
+        ("apen", "approximate entropy", "{:.3f}"),
+        ("tremor_mm", "tremor energy (mm)", "{:.4f}"),
+        ("noise_mm", "noise energy (mm)", "{:.4f}"),
+        ("sparc", "SPARC", "{:.3f}"),
+        ("ldlj", "LDLJ", "{:.2f}"),
+    ):
+        table.add_row(label, *(fmt.format(windows[w][key]) for w in ("N", "C", "lowpass")))
+    stdout.print(table)
+    stdout.print(
+        f"skill enhancement {figures['skill_enhancement_pct']:+.1f} points "
+        f"(low-pass {figures['lowpass_enhancement_pct']:+.1f}, cutoff "
+        f"{figures['lowpass_cutoff_hz']:.2f} Hz) · max deviation "
+        f"{figures['max_deviation_mm']:.3f} mm · {figures['iterations']} iterations, "
+        f"stopped: {figures['stop_reason']}"
+    )
+    resolved = {
+        "session": config_dict(config),
+        "method": method,
+        "transfer": to_dict(method_config),
+        "mentor": mentor,
+        "window_start_s": start,
+        "weights": str(weights or "default"),
+    }
+    if record is not None:
+        from skillsim import viz
+
+        viz.record_windows(
+            {"N": trainee, "C": enhanced, "lowpass": lowpassed}, rate, record, resolved
+        )
+        write_json(sidecar(record), resolved)
+    if json_path is not None:
+        write_json(json_path, {**figures, "method": method, "mentor": mentor, "config": resolved})
+
+
+@cli.command()
+@click.option("--out", type=click.Path(path_type=Path), required=True, help="Output folder.")
+@click.option("--windows", type=click.IntRange(2, 200), default=30, show_default=True)
+@click.option("--users", type=click.IntRange(1, 50), default=5, show_default=True)
+@click.option("--trials", type=click.IntRange(1, 50), default=6, show_default=True)
+@click.option("--seeds", type=click.IntRange(1, 100), default=10, show_default=True)
+@click.option("--workers", type=click.IntRange(1, 64), default=2, show_default=True)
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
+@click.option("--weights", type=click.Path(path_type=Path), help="A SkillNet checkpoint.")
+def reproduce(out: Path, weights: Path | None, **sizes: int) -> None:
+    """Regenerate the paper's figures and claims in simulation, for the paper's method and the
+    product's: OUT/report.md, OUT/results.json and PNG figures."""
+    from skillsim import report
+
+    if out.exists() and not out.is_dir():
+        raise SkillsimError(f"--out {out}: exists and is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise SkillsimError(f"--out {out}: cannot create the folder ({exc.strerror})") from None
+    check_writable(out / "report.md", "--out")
+    model, _ = _load_weights(weights)
+    results = report.reproduce(model, report.ReproduceConfig(**sizes), progress=stderr.print)
+    with tempfile.TemporaryDirectory(dir=out) as tmp:  # complete files only, moved at the end
+        written = report.write(results, Path(tmp))
+        for path in written:
+            shutil.move(str(path), out / path.name)
+    stdout.print(report.markdown(results))
+    stderr.print(f"written: {', '.join(p.name for p in written)} in {out}")
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -408,13 +408,13 @@ class GuidanceConfig:
     ``update_every``: samples between two transfers of the ``skill`` policy (the reference is
     carried forward in between); the ``paper`` policy transfers on every sample.
     ``min_history_s``: the ``skill`` policy starts once this much motion is recorded (shorter
-    windows are padded with their first sample); ``paper`` waits for a full 20 s window.
+    windows are the motion so far, mirrored); ``paper`` waits for a full 20 s window.
     ``energy_tank_j``: capacity of the ``skill`` policy's energy tank, J.
     """
 
     stiffness_n_m: tuple[float, float, float] = (100.0, 100.0, 100.0)
     skill_stiffness_n_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    damping_ns_m: float = 60.0
+    damping_ns_m: float = 40.0
     predictor: typing.Literal["extrapolate", "median"] = "extrapolate"
     median_k: int = 5
     mentor: str = "squiggly-expert"

@@ -7,34 +7,31 @@ probability of N; the servo applies F = eps K (Ĉ[t+1] - x_enc) (Eq. 7) at every
 against the current encoder reading, the reference held for the sample period.
 Stability: with C ≈ N, F ≈ eps K (N[t] - N[t-1]) ≈ eps K dt v pushes the hand along its own
 motion, a negative damping of eps K dt (dt = sample period). The hand's damping B_h
-dissipates at most B_h v^2, so the loop is unstable once eps K > B_h / dt, i.e. about
+dissipates B_h v^2, so the estimate is: unstable once eps K > B_h / dt, about
 6.5 N s/m x 30 Hz ≈ 200 N/m for the default hand (the prototype in design.md §2 found 200).
+The spring's own restoring part moves the real limit up: ``skillsim reproduce`` measured
+K = 400 N/m bounded but with +72 % tracking error, and K >= 1500 N/m diverging in 10 of 10
+left-hand runs (stopped by the session's growing-energy guard).
 
 ``skill`` (the product's). The same structure (SkillNet transfer -> reference -> variable
 impedance scaled by eps), made stable and useful without knowing the target path:
 
 * C comes from the product transfer (``config.skill``): N smoothed by the minimum-jerk prior
   within the deviation bound, until SkillNet rates it expert and its tremor is at the
-  mentor's level. It is recomputed every ``update_every`` samples (on the window padded
-  with its first sample while fewer than 600 exist, from ``min_history_s``).
+  mentor's level. It is recomputed every ``update_every`` samples; while fewer than 600
+  samples exist (from ``min_history_s`` on) the window is the motion so far mirrored back in
+  time (a constant pad would look perfectly steady and give eps ≈ 0).
 * The voluntary velocity v_vol is the encoder velocity low-passed (one pole) at
   ``voluntary_cutoff_hz`` at the servo rate. The reference starts at C[t] at each transfer and
   moves with v_vol between transfers: r' = v_vol.
 * F = eps [K_s (r - x_enc) + B (v_vol - v_enc)]: the damper acts on the motion above the
   voluntary band (tremor, jitter), not on the voluntary motion; K_s =
   ``skill_stiffness_n_m`` pulls toward the enhanced path.
-* What we measured (left-hand squiggly, seeds 2-5, ``update_every`` 15): B = 60 N s/m with a
-  6 / 8 Hz cutoff cut tremor energy 26 / 27 % at +16 / +9 % tracking error; a spring to C of
-  K_s = 20 N/m added 7-11 points of tracking error for < 1 point less tremor. C, refreshed at
-  2 Hz from a causal window, lags the voluntary motion; the default is therefore K_s = 0, and
-  the transfer's role in the force is eps (SkillNet on N) and the reference it records.
-* Passivity by an energy tank (Ferraguti et al. 2013): the device may put at most
-  ``energy_tank_j`` more energy into the stylus than it has taken out. At each physics step
-  the power F·v_enc is drawn from the tank; when it would run dry the force component along
-  v_enc is cut so that the tank stays >= 0; dissipation refills it up to its capacity. The
-  hand (mass, damper, spring to its intent) is passive, so the coupled loop cannot gain
-  energy without bound at any K and B: stable at every allowed gain
-  (``tests/test_guidance.py`` runs the largest ones).
+* Gains: B = 40 N s/m with the cutoff at 8 Hz (just below the tremor band); chosen on
+  left-hand squiggly seeds 2-5 (tremor energy -29 %, tracking error +9 %). A spring to C
+  (K_s > 0) lags the voluntary motion (C is refreshed at 2 Hz from a causal window) and
+  raised tracking error in our runs, so K_s = 0 by default: the transfer sets eps (SkillNet
+  on N) and the recorded reference C, and ``skillsim reproduce`` reports the outcome.
 
 ``damping``: a viscous field F = -B v_enc, the classic reference.
 """
@@ -106,9 +103,8 @@ class _TransferPolicy(GuidancePolicy):
     def _enhance(self, history: np.ndarray) -> tuple[np.ndarray, float, float]:
         """C (T, 3), eps and the max deviation (m) for the newest window of ``history``."""
         recent = history[-self.window :]
-        if len(recent) < self.window:
-            pad = np.repeat(recent[:1], self.window - len(recent), axis=0)
-            recent = np.concatenate([pad, recent])
+        if len(recent) < self.window:  # mirror the motion so far back in time
+            recent = np.pad(recent, ((self.window - len(recent), 0), (0, 0)), mode="symmetric")
         result = self.transfer(recent)
         deviation = float(np.max(np.linalg.norm(result.enhanced - recent, axis=1)))
         return result.enhanced, 1.0 - result.expert_before, deviation

@@ -13,9 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
-from skillsim import scenario, trainee
+from skillsim import cohort, trainee
 from skillsim.config import ConfigError
-from skillsim.session import Session, SessionConfig
 from skillsim.skillnet.data import read_positions
 
 MENTOR_HANDS = ("expert", "right")
@@ -23,6 +22,7 @@ MENTOR_TASKS = ("squiggly", "circle", "figure8", "suturing", "needle_passing")
 MENTOR_SEED = 20
 SETTLE_S = 10.0
 WINDOW = 600
+RATE_HZ = 30.0
 
 _CACHE: dict[str, np.ndarray] = {}
 
@@ -34,16 +34,9 @@ def names() -> list[str]:
 
 def simulate(task: str, hand: str, seed: int = MENTOR_SEED, window: int = WINDOW) -> np.ndarray:
     """The window (``window``, 3) m of an unguided run of profile ``hand`` on ``task``."""
-    rate = 30.0
-    config = SessionConfig(
-        scenario=scenario.load(task),
-        hand_name=hand,
-        hand=trainee.PROFILES[hand],
-        seed=seed,
-        duration_s=SETTLE_S + window / rate,
-    )
-    start = round(SETTLE_S * rate)
-    return Session(config).run().measured[start : start + window].copy()
+    start = round(SETTLE_S * RATE_HZ)
+    positions = cohort.simulate(trainee.PROFILES[hand], task, SETTLE_S + window / RATE_HZ, seed)
+    return positions[start : start + window].copy()
 
 
 def load(name_or_path: str, window: int = WINDOW) -> np.ndarray:

@@ -345,7 +345,7 @@ class Session:
         hand_ctrl = self._hand_ctrl
         self.policy.reset(self)
         started = time.perf_counter()
-        peak = 0.0
+        self._peak = 0.0
         device_active = True  # motor torques may be non-zero
         for i in range(n):
             mujoco.mj_forward(m, d)  # kinematics and forces of the state at this sample
@@ -382,7 +382,7 @@ class Session:
                         raise self._diverged(trace, i, started, str(exc)) from None
                     total += applied
                     energy += float(applied @ self._velocity) * sim_dt
-                    peak = max(peak, math.sqrt(float(applied @ applied)))
+                    self._peak = max(self._peak, math.sqrt(float(applied @ applied)))
                     hand_ctrl[:] = hand[k]
                     mujoco.mj_step2(m, d)
                 trace.device_force[i] = total / steps
@@ -413,7 +413,7 @@ class Session:
                 )
             if progress is not None and (i + 1) % 30 == 0:
                 progress(i + 1, n)
-        trace.peak_force_n = peak
+        trace.peak_force_n = self._peak
         trace.wall_seconds = time.perf_counter() - started
         if progress is not None:
             progress(n, n)
@@ -424,6 +424,7 @@ class Session:
     ) -> SimulationDiverged:
         """The divergence error for sample ``index``, carrying the samples up to it."""
         trace.wall_seconds = time.perf_counter() - started
+        trace.peak_force_n = self._peak
         return SimulationDiverged(
             f"simulation diverged at t = {trace.time[index]:.3f} s with guidance "
             f"{self.config.guidance!r}, hand {self.config.hand_name!r} ({reason}); "

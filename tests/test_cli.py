@@ -10,6 +10,7 @@ import sys
 import textwrap
 from pathlib import Path
 
+import numpy as np
 import pytest
 from rerun.chunk import RrdReader
 
@@ -45,9 +46,10 @@ def test_run_prints_the_summary_and_writes_json(tmp_path, capsys):
     assert (data["scenario"], data["hand"], data["guidance"], data["seed"]) == (
         "squiggly",
         "left",
-        "none",
+        "skill",
         3,
     )
+    assert 0 < data["mean_eps"] <= 1 and 0 < data["max_deviation_mm"] <= 1.0
     assert data["sim_seconds"] == pytest.approx(4.0)
     assert data["tremor_energy"] > 0 and data["realtime_factor"] > 1
     assert data["config"]["hand"]["tremor_amp_m"] == pytest.approx(1.3e-4)
@@ -210,3 +212,79 @@ def test_unwritable_output_fails_before_the_simulation(tmp_path, capsys):
     )
     assert code == 2
     assert "tracking RMSE" not in out
+
+
+TRANSFER_KEYS = {
+    "skill_enhancement_pct", "max_deviation_mm", "apen_before", "apen_after", "tremor_before",
+    "tremor_after", "noise_before", "noise_after", "stop_reason",
+}  # fmt: skip
+
+
+def test_transfer_prints_n_c_and_lowpass_and_writes_json_and_rrd(tmp_path, capsys):
+    path, rrd = tmp_path / "t.json", tmp_path / "t.rrd"
+    code, out, _ = run_cli(
+        ["transfer", "--scenario", "squiggly", "--hand", "left", "--seed", "1",
+         "--json", str(path), "--record", str(rrd)],
+        capsys,
+    )  # fmt: skip
+    assert code == 0
+    assert "low-pass of N" in out and "skill enhancement" in out
+    data = json.loads(path.read_text())
+    assert set(data) >= TRANSFER_KEYS
+    assert data["max_deviation_mm"] <= 1.0 and data["skill_enhancement_pct"] >= 20
+    assert data["tremor_after"] < data["tremor_before"]
+    verify = subprocess.run(
+        [str(Path(sys.executable).with_name("rerun")), "rrd", "verify", str(rrd)],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert verify.returncode == 0, verify.stderr
+    stored = str(RrdReader(str(rrd)).store().summary())
+    assert all(f"world/{name}" in stored for name in ("N", "C", "lowpass"))
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--mentor", "nobody"], "neither a library mentor"),
+        (["--mentor", "missing.csv"], "missing.csv: file not found"),
+        (["--start", "45"], "must end within"),
+    ],
+)
+def test_transfer_bad_input_is_one_line_exit_2(tmp_path, capsys, args, message):
+    out_json = tmp_path / "t.json"
+    code, _, err = run_cli(["transfer", *args, "--json", str(out_json)], capsys)
+    assert code == 2
+    assert message in err and len(err.strip().splitlines()) == 1
+    assert not out_json.exists()
+
+
+def test_transfer_reads_a_user_mentor_window(tmp_path, capsys):
+    from skillsim import mentors
+
+    path = tmp_path / "mentor.npy"
+    np.save(path, mentors.load("circle-expert"))
+    code, out, _ = run_cli(["transfer", "--mentor", str(path), "--seed", "2"], capsys)
+    assert code == 0 and "skill enhancement" in out
+    short = tmp_path / "short.npy"
+    np.save(short, np.zeros((100, 3)))
+    code, _, err = run_cli(["transfer", "--mentor", str(short)], capsys)
+    assert code == 2 and "100 samples" in err
+
+
+@pytest.mark.slow
+def test_reproduce_writes_report_figures_and_json(tmp_path, capsys):
+    out = tmp_path / "repro"
+    code, stdout_text, _ = run_cli(
+        ["reproduce", "--out", str(out), "--windows", "3", "--users", "1", "--trials", "2",
+         "--seeds", "1", "--workers", "1"],
+        capsys,
+    )  # fmt: skip
+    assert code == 0
+    names = {p.name for p in out.iterdir()}
+    assert {"report.md", "results.json", "fig6bc_transfer.png", "fig6a_hands.png",
+            "fig5_mentors.png", "closed_loop.png"} <= names  # fmt: skip
+    results = json.loads((out / "results.json").read_text())
+    skill = results["transfer"]["skill|left_squiggly"]["summary"]
+    assert skill["max_deviation_mm_worst"] <= 1.0 and skill["tremor_and_noise_below_N"] == 1.0
+    assert results["hands"]["total"] == 2
+    assert "Closed loop" in stdout_text

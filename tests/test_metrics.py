@@ -75,3 +75,54 @@ def test_rmse_is_the_mean_euclidean_distance():
     a = np.zeros((4, 3))
     b = np.tile([3.0, 4.0, 0.0], (4, 1))
     assert metrics.rmse(a, b) == pytest.approx(5.0)
+
+
+antropy = pytest.importorskip("antropy")
+
+
+@pytest.mark.parametrize(
+    "signal",
+    [
+        np.random.default_rng(0).standard_normal(600),
+        np.sin(np.linspace(0, 20 * np.pi, 600))
+        + 0.1 * np.random.default_rng(1).standard_normal(600),
+        np.cumsum(np.random.default_rng(2).standard_normal(400)),
+        np.tile([0.0, 1.0, 0.5], 150),
+    ],
+    ids=["white", "noisy-sine", "random-walk", "periodic"],
+)
+def test_apen_agrees_with_antropy(signal):
+    expected = antropy.app_entropy(signal, order=2, metric="chebyshev")
+    assert metrics.approximate_entropy(signal) == pytest.approx(expected, abs=1e-9)
+
+
+def minimum_jerk_reach(n: int = 300, rate: float = 30.0, length: float = 0.1) -> np.ndarray:
+    tau = np.linspace(0.0, 1.0, n)
+    s = length * (10 * tau**3 - 15 * tau**4 + 6 * tau**5)
+    return np.stack([s, 0.3 * s, 0 * s], axis=1)
+
+
+def test_sparc_and_ldlj_rank_minimum_jerk_smoother_than_with_tremor():
+    smooth = minimum_jerk_reach()
+    shaky = smooth + sine(10.0, 2e-4, n=len(smooth))
+    for measure in (metrics.sparc, metrics.ldlj):
+        assert measure(smooth, 30.0) > measure(shaky, 30.0), measure.__name__
+    assert metrics.sparc(smooth, 30.0) == pytest.approx(-1.4, abs=0.2)  # a single reach
+
+
+def test_deviation_is_max_and_rms_of_the_distance():
+    a = np.zeros((4, 3))
+    b = np.array([[3e-3, 4e-3, 0], [0, 0, 0], [0, 0, 0], [0, 0, 0]])
+    assert metrics.deviation(a, b) == pytest.approx((5e-3, 2.5e-3))
+    assert metrics.skill_enhancement(0.1, 0.35) == pytest.approx(25.0)
+
+
+def test_lowpass_is_zero_phase_and_removes_the_tremor_band():
+    slow = sine(0.5, 5e-3)
+    shaky = slow + sine(10.0, 1e-4)
+    filtered = metrics.lowpass(shaky, 30.0, 3.0)
+    assert metrics.tremor_energy(filtered, 30.0) < 0.02 * metrics.tremor_energy(shaky, 30.0)
+    assert metrics.rmse(filtered[50:-50], slow[50:-50]) < 2e-5  # no lag on the slow part
+    matched, cutoff = metrics.lowpass_at_deviation(shaky, 30.0, 1e-4)
+    assert metrics.deviation(matched, shaky)[0] == pytest.approx(1e-4, rel=1e-3)
+    assert 0.1 < cutoff < 15.0

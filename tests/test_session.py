@@ -143,9 +143,10 @@ def test_damping_command_opposes_the_measured_velocity():
 
 
 def test_device_force_never_exceeds_the_limit_whatever_the_policy_asks():
-    trace = Session(
-        session_config(duration=2.0), Constant(ForceCommand(np.array([0, 0, 1e4])))
-    ).run()
+    with pytest.raises(SimulationDiverged, match="growing energy") as caught:
+        Session(session_config(duration=2.0), Constant(ForceCommand(np.array([0, 0, 1e4])))).run()
+    trace = caught.value.trace  # 8.5 N held pushes the hand away: the energy guard stops it
+    assert len(trace.time) > 1
     assert trace.peak_force_n == pytest.approx(8.5)
     assert np.linalg.norm(trace.device_force, axis=1).max() <= 8.5 + 1e-9
 

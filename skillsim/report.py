@@ -1,0 +1,522 @@
+"""The paper's evaluation reproduced in simulation (``skillsim reproduce``): tables, figures.
+
+Four experiments, each for the ``paper`` transfer and the product's ``skill`` transfer where
+it applies, every number from a fixed seed:
+
+* ``transfer``: Fig. 6(b)/(c) analogue. Skill enhancement, change of ApEn, tremor and noise
+  energy and max deviation over novice windows of the synthetic surgical tasks (mentor: the
+  expert on the same task) and over left-hand squiggly windows (mentor: squiggly expert),
+  beside a zero-phase low-pass of N at the same max deviation.
+* ``hands``: Fig. 6(a). SkillNet's expert probability of the right vs the left hand of
+  right-handed users (dominant profiles sampled like the cohort's population, the left hand
+  = ``trainee.non_dominant``), users x trials on squiggly.
+* ``mentors``: Fig. 5. Two mentors (squiggly expert, squiggly right hand) x three trainees
+  (novice, left, right), with the paper's qualitative claims checked.
+* ``closed_loop``: left-hand squiggly over seeds: ``none``, ``paper`` at several K, ``skill``
+  and a viscous field: tremor energy, tracking RMSE, ApEn, SkillNet's expert probability of
+  the executed trajectory, mean and peak force, and how many runs diverged.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import itertools
+import json
+import os
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from skillsim import cohort, mentors, scenario, trainee
+from skillsim.config import GuidanceConfig, PaperTransferConfig, SkillTransferConfig
+from skillsim.guidance import load_skillnet
+from skillsim.session import Session, SessionConfig, SimulationDiverged, summary
+from skillsim.skillnet.data import sliding_windows
+from skillsim.skillnet.train import expert_probability
+from skillsim.transfer import SkillTransfer, evaluate
+
+METHODS = {"paper": PaperTransferConfig(), "skill": SkillTransferConfig()}
+PAPER_GAINS_N_M = (100.0, 400.0, 1500.0, 3500.0)
+VISCOUS_NS_M = 15.0
+WINDOW = 600  # samples of a SkillNet window
+
+
+@dataclasses.dataclass(frozen=True)
+class ReproduceConfig:
+    """Sizes of the experiments (the defaults are the issue's)."""
+
+    windows: int = 30  # windows per transfer data set
+    users: int = 5
+    trials: int = 6
+    seeds: int = 10  # closed-loop seeds
+    workers: int = 2
+    seed: int = 0
+
+
+def novice_task_windows(count: int, seed: int) -> list[tuple[str, np.ndarray]]:
+    """``count`` (task, window (600, 3) m) of sampled novices on the surgical training tasks;
+    each window is 10-30 s of its own trial."""
+    rng = np.random.default_rng([seed, 1])
+    out = []
+    for k in range(count):
+        task = cohort.TRAINING_TASKS[k % len(cohort.TRAINING_TASKS)]
+        profile = cohort.sample_profile("novice", rng)
+        positions = cohort.simulate(profile, task, 30.0, int(rng.integers(2**31)))
+        out.append((task, positions[300:900]))
+    return out
+
+
+def squiggly_windows(hand: str, count: int, seed: int) -> list[tuple[str, np.ndarray]]:
+    """``count`` back-to-back 20 s windows of ``hand`` on squiggly, three per 60 s trial."""
+    out: list[tuple[str, np.ndarray]] = []
+    trial = 0
+    while len(out) < count:
+        positions = cohort.simulate(trainee.PROFILES[hand], "squiggly", 60.0, seed + trial)
+        out.extend(("squiggly", w.T) for w in sliding_windows(positions, WINDOW, WINDOW))
+        trial += 1
+    return out[:count]
+
+
+def _transfer_rows(model, windows, method: str, mentor_of) -> list[dict[str, Any]]:
+    engines: dict[str, SkillTransfer] = {}
+    rows = []
+    for task, window in windows:
+        name = mentor_of(task)
+        if name not in engines:
+            engines[name] = SkillTransfer(model, mentors.load(name), METHODS[method])
+        figures = evaluate(engines[name], window)
+        figures.pop("enhanced")
+        figures.pop("lowpassed")
+        rows.append({"task": task, "mentor": name, **figures})
+    return rows
+
+
+def _mean(rows: list[dict[str, Any]], key: str) -> float:
+    return float(np.mean([r[key] for r in rows]))
+
+
+def transfer_summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """Means over windows; changes relative to N in %; how often C beat N and the low-pass."""
+    trios = [(r["windows"]["N"], r["windows"]["C"], r["windows"]["lowpass"]) for r in rows]
+
+    def share(predicate) -> float:
+        return float(np.mean([predicate(n, c, lp) for n, c, lp in trios]))
+
+    def change_pct(which: int, key: str) -> float:
+        return 100 * float(np.mean([t[which][key] / t[0][key] - 1 for t in trios]))
+
+    reasons = [r["stop_reason"] for r in rows]
+    return {
+        "windows": len(rows),
+        "skill_enhancement_pct": _mean(rows, "skill_enhancement_pct"),
+        "lowpass_enhancement_pct": _mean(rows, "lowpass_enhancement_pct"),
+        "max_deviation_mm": _mean(rows, "max_deviation_mm"),
+        "max_deviation_mm_worst": float(max(r["max_deviation_mm"] for r in rows)),
+        "apen_change": _mean(rows, "apen_after") - _mean(rows, "apen_before"),
+        "tremor_change_pct": change_pct(1, "tremor_mm"),
+        "noise_change_pct": change_pct(1, "noise_mm"),
+        "lowpass_tremor_change_pct": change_pct(2, "tremor_mm"),
+        "lowpass_noise_change_pct": change_pct(2, "noise_mm"),
+        "tremor_and_noise_below_N": share(
+            lambda n, c, lp: c["tremor_mm"] < n["tremor_mm"] and c["noise_mm"] < n["noise_mm"]
+        ),
+        "tremor_below_lowpass": share(lambda n, c, lp: c["tremor_mm"] < lp["tremor_mm"]),
+        "noise_below_lowpass": share(lambda n, c, lp: c["noise_mm"] < lp["noise_mm"]),
+        "expert_above_lowpass": share(lambda n, c, lp: c["expert_prob"] > lp["expert_prob"]),
+        "stop_reasons": {reason: reasons.count(reason) for reason in sorted(set(reasons))},
+    }
+
+
+def hands_experiment(model, config: ReproduceConfig) -> dict[str, Any]:
+    """Fig. 6(a): per user and trial, P(expert) of the right and the left hand (mean over the
+    trial's 20 s windows)."""
+    rng = np.random.default_rng([config.seed, 2])
+    pairs = []
+    for user in range(config.users):
+        dominant = cohort.sample_profile("population", rng)
+        for trial in range(config.trials):
+            seed = 1000 * user + trial
+            probs = {}
+            for hand, profile in (("right", dominant), ("left", trainee.non_dominant(dominant))):
+                positions = cohort.simulate(profile, "squiggly", 60.0, seed)
+                probs[hand] = float(
+                    expert_probability(model, sliding_windows(positions, WINDOW, WINDOW)).mean()
+                )
+            pairs.append(
+                {
+                    "user": user,
+                    "trial": trial,
+                    **probs,
+                    "difference": probs["right"] - probs["left"],
+                }
+            )
+    right_more = sum(p["difference"] > 0 for p in pairs)
+    return {"pairs": pairs, "right_more_expert": right_more, "total": len(pairs)}
+
+
+def mentors_experiment(model, config: ReproduceConfig) -> dict[str, Any]:
+    """Fig. 5: mentors of two expertise levels x trainees of three skill levels (squiggly)."""
+    count = max(3, config.windows // 5)
+    trainees = {
+        "novice": squiggly_windows("novice", count, config.seed + 300),
+        "left": squiggly_windows("left", count, config.seed + 400),
+        "right": squiggly_windows("right", count, config.seed + 500),
+    }
+    table: dict[str, Any] = {}
+    for method in METHODS:
+        for name in ("squiggly-expert", "squiggly-right"):
+            for who, windows in trainees.items():
+                rows = _transfer_rows(model, windows, method, lambda _task, name=name: name)
+                table[f"{method}|{name}|{who}"] = {
+                    "expert_before": float(
+                        np.mean([r["windows"]["N"]["expert_prob"] for r in rows])
+                    ),
+                    "skill_enhancement_pct": _mean(rows, "skill_enhancement_pct"),
+                    "max_deviation_mm": _mean(rows, "max_deviation_mm"),
+                }
+    claims = {}
+    for method in METHODS:
+
+        def row(mentor: str, who: str, method=method) -> dict[str, float]:
+            return table[f"{method}|{mentor}|{who}"]
+
+        gains = [
+            (
+                row("squiggly-expert", w)["skill_enhancement_pct"],
+                row("squiggly-right", w)["skill_enhancement_pct"],
+            )
+            for w in trainees
+        ]
+        by_skill = [row("squiggly-expert", w) for w in ("novice", "left", "right")]
+        pairs = list(itertools.pairwise(by_skill))
+        claims[method] = {
+            "more expert mentor gives more enhancement": _verdict(
+                all(a > b + 0.05 for a, b in gains), all(abs(a - b) <= 0.05 for a, b in gains)
+            ),
+            "more skilled trainee gains more": _verdict(
+                all(b["skill_enhancement_pct"] > a["skill_enhancement_pct"] for a, b in pairs),
+                False,
+            ),
+            "more skilled trainee needs less deviation": _verdict(
+                all(b["max_deviation_mm"] < a["max_deviation_mm"] for a, b in pairs), False
+            ),
+        }
+    return {
+        "table": table,
+        "claims": claims,
+        "mentor_expert_prob": {
+            name: float(expert_probability(model, mentors.load(name).T[None])[0])
+            for name in ("squiggly-expert", "squiggly-right")
+        },
+    }
+
+
+def _verdict(holds: bool, tie: bool) -> str:
+    return "holds" if holds else ("tie" if tie else "does not hold")
+
+
+def closed_loop_policies() -> dict[str, tuple[str, GuidanceConfig]]:
+    """Label -> (policy, config) of the closed-loop comparison."""
+    policies = {"none": ("none", GuidanceConfig())}
+    for k in PAPER_GAINS_N_M:
+        policies[f"paper K={k:g}"] = ("paper", GuidanceConfig(stiffness_n_m=(k, k, k)))
+    policies["skill"] = ("skill", GuidanceConfig())
+    policies[f"viscous B={VISCOUS_NS_M:g}"] = ("damping", GuidanceConfig(damping_ns_m=VISCOUS_NS_M))
+    return policies
+
+
+#: per-run figures of the closed-loop comparison (keys of :func:`session.summary`)
+LOOP_MEASURES = (
+    "tremor_energy",
+    "tracking_rmse_mm",
+    "apen",
+    "noise_energy",
+    "mean_force_n",
+    "peak_force_n",
+    "mean_eps",
+)
+
+
+def closed_loop_run(job: tuple[str, str, GuidanceConfig, int]) -> dict[str, Any]:
+    """One left-hand squiggly run: ``LOOP_MEASURES``, SkillNet's expert probability of the
+    executed trajectory (mean over its 20 s windows) and the divergence message, if any."""
+    torch.set_num_threads(1)
+    label, policy, guidance, seed = job
+    config = SessionConfig(
+        scenario=scenario.load("squiggly"),
+        hand_name="left",
+        hand=trainee.PROFILES["left"],
+        guidance=policy,
+        guidance_config=guidance,
+        seed=seed,
+    )
+    diverged = None
+    try:
+        trace = Session(config).run()
+    except SimulationDiverged as exc:
+        trace, diverged = exc.trace, str(exc)
+    figures = summary(trace)
+    expert = None
+    if len(trace.time) >= WINDOW:
+        windows = sliding_windows(trace.measured, WINDOW, WINDOW)
+        expert = float(expert_probability(_shipped_skillnet(), windows).mean())
+    return {
+        "label": label,
+        "seed": seed,
+        "diverged": diverged,
+        "expert_prob": expert,
+        **{key: figures[key] for key in LOOP_MEASURES},
+    }
+
+
+@functools.cache
+def _shipped_skillnet():
+    return load_skillnet()
+
+
+def closed_loop_experiment(config: ReproduceConfig) -> dict[str, Any]:
+    """Every policy of :func:`closed_loop_policies` over ``config.seeds`` seeds; changes are
+    relative to the unguided run of the same seed, over the runs that did not diverge."""
+    jobs = [
+        (label, policy, guidance, config.seed + s)
+        for label, (policy, guidance) in closed_loop_policies().items()
+        for s in range(config.seeds)
+    ]
+    if config.workers > 1:
+        with ProcessPoolExecutor(config.workers) as pool:
+            runs = list(pool.map(closed_loop_run, jobs))
+    else:
+        runs = [closed_loop_run(j) for j in jobs]
+    base = {r["seed"]: r for r in runs if r["label"] == "none"}
+    table = {}
+    for label in closed_loop_policies():
+        mine = [r for r in runs if r["label"] == label]
+        ok = [r for r in mine if r["diverged"] is None]
+
+        def mean(key: str, ok=ok) -> float | None:
+            return float(np.mean([r[key] for r in ok])) if ok else None
+
+        def change_pct(key: str, ok=ok) -> float | None:
+            if not ok:
+                return None
+            return 100 * float(np.mean([r[key] / base[r["seed"]][key] - 1 for r in ok]))
+
+        table[label] = {
+            "runs": len(mine),
+            "diverged": len(mine) - len(ok),
+            "tremor_change_pct": change_pct("tremor_energy"),
+            "rmse_change_pct": change_pct("tracking_rmse_mm"),
+            "tracking_rmse_mm": mean("tracking_rmse_mm"),
+            "tremor_energy_mm": mean("tremor_energy"),
+            "apen": mean("apen"),
+            "expert_prob": mean("expert_prob"),
+            "mean_force_n": mean("mean_force_n"),
+            "peak_force_n": float(max(r["peak_force_n"] for r in mine)),
+        }
+    return {"table": table, "runs": runs}
+
+
+def reproduce(model, config: ReproduceConfig, progress=print) -> dict[str, Any]:
+    """Run all four experiments; returns the JSON-ready results."""
+    results: dict[str, Any] = {"config": dataclasses.asdict(config)}
+    progress("transfer: simulating windows")
+    sets = {
+        "novice_tasks": novice_task_windows(config.windows, config.seed),
+        "left_squiggly": squiggly_windows("left", config.windows, config.seed + 100),
+    }
+    results["transfer"] = {}
+    for set_name, windows in sets.items():
+        for method in METHODS:
+            progress(f"transfer: {method} on {set_name}")
+            rows = _transfer_rows(model, windows, method, lambda task: f"{task}-expert")
+            results["transfer"][f"{method}|{set_name}"] = {
+                "summary": transfer_summary(rows),
+                "rows": rows,
+            }
+    progress("hands: right vs left")
+    results["hands"] = hands_experiment(model, config)
+    progress("mentors x trainees")
+    results["mentors"] = mentors_experiment(model, config)
+    progress("closed loop")
+    results["closed_loop"] = closed_loop_experiment(config)
+    return results
+
+
+def _fmt(value: Any, spec: str = ".2f") -> str:
+    return "n/a" if value is None else format(value, spec)
+
+
+def markdown(results: dict[str, Any]) -> str:
+    """The report as markdown tables."""
+    lines = ["# skillsim reproduce: the paper's evaluation in simulation", ""]
+    lines += ["## Skill transfer (Fig. 6 b/c analogue)", ""]
+    lines += [
+        "| method / windows | skill enh. (pts) | low-pass enh. | max dev (mm) | ApEn change | "
+        "tremor change | low-pass tremor | noise change | low-pass noise | tremor & noise < N "
+        "| C vs low-pass: less tremor / less noise / more expert | stops |",
+        "|---|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for key, entry in results["transfer"].items():
+        s = entry["summary"]
+        lines.append(
+            f"| {key.replace('|', ' / ')} | {s['skill_enhancement_pct']:+.1f} | "
+            f"{s['lowpass_enhancement_pct']:+.1f} | {s['max_deviation_mm']:.3g} | "
+            f"{s['apen_change']:+.3f} | {s['tremor_change_pct']:+.0f} % | "
+            f"{s['lowpass_tremor_change_pct']:+.0f} % | {s['noise_change_pct']:+.0f} % | "
+            f"{s['lowpass_noise_change_pct']:+.0f} % | "
+            f"{100 * s['tremor_and_noise_below_N']:.0f} % | "
+            f"{100 * s['tremor_below_lowpass']:.0f} / {100 * s['noise_below_lowpass']:.0f} / "
+            f"{100 * s['expert_above_lowpass']:.0f} % | {s['stop_reasons']} |"
+        )
+    hands = results["hands"]
+    lines += [
+        "",
+        "## Right vs left hand (Fig. 6 a)",
+        "",
+        f"SkillNet rated the right hand more expert in {hands['right_more_expert']} of "
+        f"{hands['total']} user-trial pairs (paper: 29 of 30).",
+        "",
+        "## Mentors x trainees (Fig. 5)",
+        "",
+        "| method | mentor | trainee | P(expert) of N | enhancement (pts) | max dev (mm) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for key, row in results["mentors"]["table"].items():
+        method, mentor, who = key.split("|")
+        lines.append(
+            f"| {method} | {mentor} | {who} | {row['expert_before']:.3f} | "
+            f"{row['skill_enhancement_pct']:+.1f} | {row['max_deviation_mm']:.3g} |"
+        )
+    lines += [""]
+    for method, claims in results["mentors"]["claims"].items():
+        for claim, verdict in claims.items():
+            lines.append(f"- {method}: {claim}: **{verdict}**")
+    lines += [
+        "",
+        "## Closed loop, left hand, squiggly (not measured in the paper)",
+        "",
+        "| policy | runs | diverged | tremor change | RMSE change | RMSE (mm) | ApEn | "
+        "P(expert) | mean force (N) | peak force (N) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for label, row in results["closed_loop"]["table"].items():
+        lines.append(
+            f"| {label} | {row['runs']} | {row['diverged']} | "
+            f"{_fmt(row['tremor_change_pct'], '+.1f')} % | "
+            f"{_fmt(row['rmse_change_pct'], '+.1f')} % | "
+            f"{_fmt(row['tracking_rmse_mm'], '.3f')} | {_fmt(row['apen'], '.3f')} | "
+            f"{_fmt(row['expert_prob'], '.3f')} | {_fmt(row['mean_force_n'], '.3f')} | "
+            f"{row['peak_force_n']:.2f} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def figures(results: dict[str, Any], out: Path) -> list[Path]:
+    """PNG figures of the four experiments in ``out``."""
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    paths = []
+    fig, axes = plt.subplots(1, 4, figsize=(16, 4))
+    labels = list(results["transfer"])
+    measures = (
+        ("skill_enhancement_pct", "skill enhancement (points)"),
+        ("max_deviation_mm", "max deviation (mm)"),
+    )
+    for ax, (key, title) in zip(axes[:2], measures, strict=True):
+        ax.boxplot([[r[key] for r in results["transfer"][k]["rows"]] for k in labels])
+        ax.set_xticks(range(1, len(labels) + 1), [k.replace("|", "\n") for k in labels], fontsize=7)
+        ax.set_title(title)
+    axes[1].set_yscale("log")
+    for ax, (key, title) in zip(
+        axes[2:],
+        (("tremor_mm", "tremor energy (mm)"), ("noise_mm", "noise energy (mm)")),
+        strict=True,
+    ):
+        width = 0.25
+        for j, which in enumerate(("N", "C", "lowpass")):
+            values = [
+                np.mean([r["windows"][which][key] for r in results["transfer"][k]["rows"]])
+                for k in labels
+            ]
+            ax.bar(np.arange(len(labels)) + (j - 1) * width, values, width, label=which)
+        ax.set_xticks(range(len(labels)), [k.replace("|", "\n") for k in labels], fontsize=7)
+        ax.set_yscale("log")
+        ax.set_title(title)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    paths.append(out / "fig6bc_transfer.png")
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    diffs = [p["difference"] for p in results["hands"]["pairs"]]
+    ax.bar(range(len(diffs)), diffs, color=["tab:green" if d > 0 else "tab:red" for d in diffs])
+    ax.axhline(0, color="k", lw=0.8)
+    ax.set_xlabel("user x trial")
+    ax.set_ylabel("P(expert) right - left")
+    ax.set_title("Fig. 6(a): right vs left hand")
+    fig.tight_layout()
+    paths.append(out / "fig6a_hands.png")
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.5))
+    table = results["mentors"]["table"]
+    keys = list(table)
+    for ax, key in zip(axes, ("skill_enhancement_pct", "max_deviation_mm"), strict=True):
+        ax.barh(range(len(keys)), [table[k][key] for k in keys])
+        ax.set_yticks(range(len(keys)), [k.replace("|", " ") for k in keys], fontsize=7)
+        ax.set_title(key)
+    axes[1].set_xscale("log")
+    fig.tight_layout()
+    paths.append(out / "fig5_mentors.png")
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4))
+    loop = results["closed_loop"]["table"]
+    names = list(loop)
+    panels = (
+        ("tremor_change_pct", "tremor energy vs unguided (%)"),
+        ("rmse_change_pct", "tracking RMSE vs unguided (%)"),
+        ("mean_force_n", "mean device force (N)"),
+    )
+    for ax, (key, title) in zip(axes, panels, strict=True):
+        values = [loop[n][key] for n in names]
+        ax.bar(range(len(names)), [0.0 if v is None else v for v in values])
+        for x, (name, v) in enumerate(zip(names, values, strict=True)):
+            if v is None:
+                ax.annotate(
+                    f"diverged {loop[name]['diverged']}/{loop[name]['runs']}",
+                    xy=(x, 0.5),
+                    xycoords=("data", "axes fraction"),
+                    rotation=90,
+                    ha="center",
+                    va="center",
+                    fontsize=7,
+                    color="tab:red",
+                )
+        ax.axhline(0, color="k", lw=0.8)
+        ax.set_xticks(range(len(names)), names, rotation=40, ha="right", fontsize=7)
+        ax.set_title(title)
+    fig.tight_layout()
+    paths.append(out / "closed_loop.png")
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+    return paths
+
+
+def write(results: dict[str, Any], out: Path) -> list[Path]:
+    """Write ``results.json``, ``report.md`` and the figures into the folder ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "results.json").write_text(json.dumps(results, indent=2, default=float) + "\n")
+    (out / "report.md").write_text(markdown(results))
+    return [out / "results.json", out / "report.md", *figures(results, out)]

@@ -351,27 +351,36 @@ class PaperTransferConfig:
 
 @dataclasses.dataclass(frozen=True)
 class SkillTransferConfig:
-    """The product's skill transfer (``skillsim.transfer``): projected gradient descent on a
-    unit-free smoothness prior plus an optional SkillNet Gram term, toward the mentor's level.
+    """The product's skill transfer (``skillsim.transfer``): the minimum-jerk window within a
+    growing per-sample deviation bound, judged by SkillNet, toward the mentor's level.
 
-    ``max_deviation_m``: hard bound on |C[t] - N[t]| at every sample (projection).
+    ``max_deviation_m``: hard bound on |C[t] - N[t]| at every sample, never exceeded.
+    ``start_deviation_m``, ``bound_growth``: the first bound tried and the factor between two.
+    ``steps_per_bound``: projected gradient steps at each bound before SkillNet judges C.
     ``target_gain_pct``: the expert-probability gain (percentage points) that, with tremor and
     noise energy at or below both N's and the mentor's, stops the descent.
     ``skill_weight``: weight of the Gram skill loss relative to the smoothness prior.
-    ``max_iterations``: iteration cap.
+    ``max_iterations``: cap on the gradient steps.
     """
 
     max_deviation_m: float = 1e-3
+    start_deviation_m: float = 5e-5
+    bound_growth: float = 1.25
+    steps_per_bound: int = 10
     target_gain_pct: float = 20.0
     skill_weight: float = 0.0
-    max_iterations: int = 50
+    max_iterations: int = 300
 
     def __post_init__(self) -> None:
+        for name in ("max_deviation_m", "start_deviation_m"):
+            value = getattr(self, name)
+            require(0 < value <= 0.01, name, "a bound between 0 and 0.01 m", value)
+        require(1.01 <= self.bound_growth <= 10, "bound_growth", "1.01 to 10", self.bound_growth)
         require(
-            0 < self.max_deviation_m <= 0.01,
-            "max_deviation_m",
-            "a bound between 0 and 0.01 m",
-            self.max_deviation_m,
+            1 <= self.steps_per_bound <= 1000,
+            "steps_per_bound",
+            "1 to 1000",
+            self.steps_per_bound,
         )
         require(
             0 <= self.target_gain_pct <= 100,
@@ -381,7 +390,10 @@ class SkillTransferConfig:
         )
         require(0 <= self.skill_weight <= 1e3, "skill_weight", "0 to 1000", self.skill_weight)
         require(
-            1 <= self.max_iterations <= 1000, "max_iterations", "1 to 1000", self.max_iterations
+            1 <= self.max_iterations <= 10000,
+            "max_iterations",
+            "1 to 10000",
+            self.max_iterations,
         )
 
 
@@ -396,9 +408,9 @@ class GuidanceConfig:
     """Parameters of the guidance policies (``skillsim.guidance``).
 
     ``stiffness_n_m``: K = diag(kx, ky, kz) of the ``paper`` policy's spring (Eq. 7), N/m.
-    ``skill_stiffness_n_m``: the ``skill`` policy's spring toward C, N/m (default none: a
-    spring to a causal estimate of the path lags the voluntary motion and raised tracking
-    error; see ``skillsim.guidance``).
+    ``skill_stiffness_n_m``: the ``skill`` policy's spring toward C, N/m (default none: in
+    the tremor band a spring lowers the impedance the tremor meets; see
+    ``skillsim.guidance``).
     ``damping_ns_m``: damping of the ``skill`` policy relative to the voluntary velocity
     (the encoder velocity low-passed at ``voluntary_cutoff_hz``), and of the ``damping``
     (viscous field) policy, N s/m.

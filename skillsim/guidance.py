@@ -28,10 +28,12 @@ impedance scaled by eps), made stable and useful without knowing the target path
   voluntary band (tremor, jitter), not on the voluntary motion; K_s =
   ``skill_stiffness_n_m`` pulls toward the enhanced path.
 * Gains: B = 40 N s/m with the cutoff at 8 Hz (just below the tremor band); chosen on
-  left-hand squiggly seeds 2-5 (tremor energy -29 %, tracking error +9 %). A spring to C
-  (K_s > 0) lags the voluntary motion (C is refreshed at 2 Hz from a causal window) and
-  raised tracking error in our runs, so K_s = 0 by default: the transfer sets eps (SkillNet
-  on N) and the recorded reference C, and ``skillsim reproduce`` reports the outcome.
+  left-hand squiggly seeds 2-5 (tremor energy -29 %, tracking error +9 %, mean force
+  0.08 N). A spring to C does not help: in 8-12 Hz the hand and stylus are mass-dominated
+  (K_h - w^2 M < 0), so a stiffness lowers the impedance the tremor force meets; measured on
+  the same seeds, K_s = 20 / 100 N/m gave tremor -26 / -25 % and tracking error +9 / +15 %.
+  K_s = 0 by default: the transfer then sets eps (SkillNet on N) and the recorded reference
+  C, not the force's direction; ``skillsim reproduce`` reports both settings.
 
 ``damping``: a viscous field F = -B v_enc, the classic reference.
 """

@@ -42,6 +42,7 @@ from skillsim.transfer import SkillTransfer, evaluate
 METHODS = {"paper": PaperTransferConfig(), "skill": SkillTransferConfig()}
 PAPER_GAINS_N_M = (100.0, 400.0, 1500.0, 3500.0)
 VISCOUS_NS_M = 15.0
+SKILL_SPRING_N_M = 100.0
 WINDOW = 600  # samples of a SkillNet window
 
 
@@ -225,6 +226,10 @@ def closed_loop_policies() -> dict[str, tuple[str, GuidanceConfig]]:
     for k in PAPER_GAINS_N_M:
         policies[f"paper K={k:g}"] = ("paper", GuidanceConfig(stiffness_n_m=(k, k, k)))
     policies["skill"] = ("skill", GuidanceConfig())
+    policies[f"skill K_s={SKILL_SPRING_N_M:g}"] = (
+        "skill",
+        GuidanceConfig(skill_stiffness_n_m=(SKILL_SPRING_N_M,) * 3),
+    )
     policies[f"viscous B={VISCOUS_NS_M:g}"] = ("damping", GuidanceConfig(damping_ns_m=VISCOUS_NS_M))
     return policies
 

@@ -16,15 +16,20 @@ steps C <- C - lambda dL/dC on L = alpha L_intention + beta L_skill, C in metres
 
 ``skill`` (the product's). What the prototype and our measurements showed: SkillNet's Gram
 and classifier gradients raise the expert probability by adding high-frequency content, not
-by removing tremor. The product therefore descends a unit-free smoothness prior, the
-minimum-jerk energy J(C) = ||D3 C||^2 / ||D3 N||^2 (D3 = third difference along time; Flash &
-Hogan), plus ``skill_weight`` times the Gram loss above normalised by its value at N. Steps are
-in mm with the exact step 1 / Lipschitz(J) (independent of the units of C); after every step
-C is projected onto |C[t] - N[t]| <= ``max_deviation_m`` (the intention constraint, hard).
-SkillNet judges every iterate; the descent stops when the expert probability has gained
-``target_gain_pct`` points and C's tremor and noise energy are at or below both N's and the
-mentor's ("target"), when the projection becomes active ("deviation bound"), or at
-``max_iterations`` ("iteration cap").
+by removing tremor. The product therefore looks for the smallest deviation that reaches the
+mentor's level: C minimises a unit-free smoothness prior, the minimum-jerk energy
+J(C) = ||D3 C||^2 / ||D3 N||^2 (D3 = third difference along time; Flash & Hogan), plus
+``skill_weight`` times the Gram loss above normalised by its value at N, subject to
+|C[t] - N[t]| <= b at every sample (the intention constraint, hard). Projected gradient
+descent in mm with the exact step 1 / Lipschitz(J) (independent of the units of C) runs
+``steps_per_bound`` steps at each bound b of a geometric schedule from
+``start_deviation_m`` to ``max_deviation_m`` (warm-started: a larger ball contains the last
+solution). After each bound SkillNet judges C; the descent stops when the expert probability
+has gained ``target_gain_pct`` points and C's tremor and noise energy are at or below both
+N's and the mentor's ("target"), when the largest bound is done without that ("deviation
+bound"), or at ``max_iterations`` steps ("iteration cap"). Because the bound is tight and
+enforced per sample, C spends its deviation where the tremor is: at the same max deviation it
+removes far more tremor than a zero-phase low-pass of N (``skillsim reproduce``).
 
 Windows are (T, 3) positions in metres at 30 Hz, T = SkillNet's window (600).
 """
@@ -32,6 +37,7 @@ Windows are (T, 3) positions in metres at 30 Hz, T = SkillNet's window (600).
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import torch
@@ -56,13 +62,14 @@ _JERK_LIPSCHITZ = 64.0
 class TransferResult:
     """One transfer. ``enhanced``: C (T, 3) m. ``expert_before`` / ``expert_after``: SkillNet's
     P(expert) of N and C. ``iterations``: gradient steps taken. ``stop_reason``: which stop
-    fired (``STOP_*``)."""
+    fired (``STOP_*``). ``bound_m``: the deviation bound C was found under (``skill``)."""
 
     enhanced: np.ndarray
     expert_before: float
     expert_after: float
     iterations: int
     stop_reason: str
+    bound_m: float | None = None
 
     @property
     def skill_enhancement_pct(self) -> float:
@@ -172,7 +179,6 @@ class SkillTransfer:
         cfg = self.config
         assert isinstance(cfg, SkillTransferConfig)
         trainee_mm = 1e3 * trainee
-        bound_mm = 1e3 * cfg.max_deviation_m
         jerk_trainee = float(np.sum(np.diff(trainee_mm, 3, axis=0) ** 2))
         if jerk_trainee <= 0:  # a polynomial of degree < 3: nothing to smooth
             jerk_trainee = 1.0
@@ -186,12 +192,16 @@ class SkillTransfer:
         noise_goal = min(metrics.noise_energy(trainee, self.rate_hz), self.mentor_noise)
         expert_before = self.expert_probability(trainee)
         current = trainee_mm.copy()
-        expert_now, reason, done = expert_before, STOP_CAP, cfg.max_iterations
-        for iteration in range(1, cfg.max_iterations + 1):
-            gradient = _jerk_gradient(current) / jerk_trainee
-            if skill_scale is not None:
-                gradient += cfg.skill_weight * self._skill_gradient(current) / skill_scale
-            current = _project(current - step * gradient, trainee_mm, bound_mm)
+        expert_now, reason, iteration, bound_mm = expert_before, STOP_BOUND, 0, 0.0
+        for bound_mm in 1e3 * deviation_schedule(cfg):
+            for _ in range(cfg.steps_per_bound):
+                gradient = _jerk_gradient(current) / jerk_trainee
+                if skill_scale is not None:
+                    gradient += cfg.skill_weight * self._skill_gradient(current) / skill_scale
+                current = _project(current - step * gradient, trainee_mm, bound_mm)
+                iteration += 1
+                if iteration == cfg.max_iterations:
+                    break
             enhanced = 1e-3 * current
             expert_now = self.expert_probability(enhanced)
             if (
@@ -199,17 +209,18 @@ class SkillTransfer:
                 and metrics.tremor_energy(enhanced, self.rate_hz) <= tremor_goal
                 and metrics.noise_energy(enhanced, self.rate_hz) <= noise_goal
             ):
-                reason, done = STOP_TARGET, iteration
+                reason = STOP_TARGET
                 break
-            if np.max(np.linalg.norm(current - trainee_mm, axis=1)) >= bound_mm * (1 - 1e-9):
-                reason, done = STOP_BOUND, iteration
+            if iteration == cfg.max_iterations:
+                reason = STOP_CAP
                 break
         return TransferResult(
             enhanced=1e-3 * current,
             expert_before=expert_before,
             expert_after=expert_now,
-            iterations=done,
+            iterations=iteration,
             stop_reason=reason,
+            bound_m=1e-3 * bound_mm,
         )
 
     def _skill_gradient(self, current_mm: np.ndarray) -> np.ndarray:
@@ -218,6 +229,15 @@ class SkillTransfer:
         loss = self.skill_loss(self.model(current * 1e-3).features)
         (gradient,) = torch.autograd.grad(loss, current)
         return gradient[0].T.double().numpy()
+
+
+def deviation_schedule(config: SkillTransferConfig) -> np.ndarray:
+    """The growing deviation bounds (m) of the ``skill`` method: ``start_deviation_m`` times
+    powers of ``bound_growth``, ending exactly at ``max_deviation_m``."""
+    start = min(config.start_deviation_m, config.max_deviation_m)
+    levels = math.ceil(math.log(config.max_deviation_m / start) / math.log(config.bound_growth))
+    bounds = start * config.bound_growth ** np.arange(levels + 1)
+    return np.minimum(bounds, config.max_deviation_m)
 
 
 def _jerk_gradient(x: np.ndarray) -> np.ndarray:

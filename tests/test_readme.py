@@ -16,7 +16,8 @@ def test_python_blocks_in_the_readme_run(capsys):
         exec(compile(block, str(README), "exec"), namespace)
     printed = capsys.readouterr().out.strip().splitlines()
     assert float(printed[0]) > 0  # the tremor energy
-    assert "torch.Size([3, 32])" in printed[-1]
+    assert any("torch.Size([3, 32])" in line for line in printed)
+    assert any(line.startswith("transfer ") for line in printed)
 
 
 def test_scenario_example_in_the_readme_loads(tmp_path):

@@ -11,7 +11,15 @@ from skillsim import mentors, metrics
 from skillsim.config import PaperTransferConfig, SkillTransferConfig
 from skillsim.guidance import load_skillnet
 from skillsim.skillnet.data import DataError
-from skillsim.transfer import STOP_CAP, STOP_ITERATIONS, STOP_TARGET, SkillTransfer, evaluate
+from skillsim.transfer import (
+    STOP_BOUND,
+    STOP_CAP,
+    STOP_ITERATIONS,
+    STOP_TARGET,
+    SkillTransfer,
+    deviation_schedule,
+    evaluate,
+)
 from tests.conftest import session_config
 
 
@@ -72,10 +80,27 @@ def test_skill_method_meets_its_goal_on_a_left_hand_window(model, mentor, left_w
     assert figures["noise_after"] < figures["noise_before"]
 
 
-def test_skill_method_reports_the_iteration_cap(model, mentor, left_window):
-    config = SkillTransferConfig(target_gain_pct=100.0, max_iterations=2)
+def test_skill_method_reports_the_iteration_cap_and_the_bound(model, mentor, left_window):
+    config = SkillTransferConfig(target_gain_pct=100.0, max_iterations=25)
     result = SkillTransfer(model, mentor, config)(left_window)
-    assert result.stop_reason == STOP_CAP and result.iterations == 2
+    assert result.stop_reason == STOP_CAP and result.iterations == 25
+    config = SkillTransferConfig(target_gain_pct=100.0, max_deviation_m=1e-4)
+    result = SkillTransfer(model, mentor, config)(left_window)
+    assert result.stop_reason == STOP_BOUND and result.bound_m == pytest.approx(1e-4)
+    assert result.iterations == config.steps_per_bound * len(deviation_schedule(config))
+
+
+def test_deviation_schedule_grows_to_the_bound():
+    bounds = deviation_schedule(SkillTransferConfig())
+    assert bounds[0] == pytest.approx(5e-5) and bounds[-1] == pytest.approx(1e-3)
+    assert np.all(np.diff(bounds) > 0)
+    assert deviation_schedule(SkillTransferConfig(start_deviation_m=2e-3)).tolist() == [1e-3]
+
+
+def test_skill_method_beats_a_lowpass_at_the_same_deviation_on_tremor(model, mentor, left_window):
+    figures = evaluate(SkillTransfer(model, mentor, SkillTransferConfig()), left_window)
+    windows = figures["windows"]
+    assert windows["C"]["tremor_mm"] < 0.8 * windows["lowpass"]["tremor_mm"]
 
 
 @settings(max_examples=15, deadline=None)
@@ -91,7 +116,7 @@ def test_deviation_bound_holds_for_any_window_and_parameters(
     rng = np.random.default_rng(seed)
     window = 0.25 + 1e-3 * scale_mm * np.cumsum(rng.standard_normal((600, 3)), axis=0) / 20
     config = SkillTransferConfig(
-        max_deviation_m=1e-3 * bound_mm, skill_weight=weight, max_iterations=5
+        max_deviation_m=1e-3 * bound_mm, skill_weight=weight, max_iterations=12
     )
     result = SkillTransfer(model, mentor, config)(window)
     distance = np.linalg.norm(result.enhanced - window, axis=1)

@@ -82,7 +82,7 @@ def squiggly_windows(hand: str, count: int, seed: int) -> list[tuple[str, np.nda
     return out[:count]
 
 
-def _transfer_rows(model, windows, method: str, mentor_of) -> list[dict[str, Any]]:
+def transfer_rows(model, windows, method: str, mentor_of) -> list[dict[str, Any]]:
     engines: dict[str, SkillTransfer] = {}
     rows = []
     for task, window in windows:
@@ -171,7 +171,7 @@ def mentors_experiment(model, config: ReproduceConfig) -> dict[str, Any]:
     for method in METHODS:
         for name in ("squiggly-expert", "squiggly-right"):
             for who, windows in trainees.items():
-                rows = _transfer_rows(model, windows, method, lambda _task, name=name: name)
+                rows = transfer_rows(model, windows, method, lambda _task, name=name: name)
                 table[f"{method}|{name}|{who}"] = {
                     "expert_before": float(
                         np.mean([r["windows"]["N"]["expert_prob"] for r in rows])
@@ -337,7 +337,7 @@ def reproduce(model, config: ReproduceConfig, progress=print) -> dict[str, Any]:
     for set_name, windows in sets.items():
         for method in METHODS:
             progress(f"transfer: {method} on {set_name}")
-            rows = _transfer_rows(model, windows, method, lambda task: f"{task}-expert")
+            rows = transfer_rows(model, windows, method, lambda task: f"{task}-expert")
             results["transfer"][f"{method}|{set_name}"] = {
                 "summary": transfer_summary(rows),
                 "rows": rows,

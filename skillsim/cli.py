@@ -40,6 +40,19 @@ from skillsim.session import run as run_session
 from skillsim.session import summary as run_summary
 from skillsim.trainee import PROFILES
 
+#: options shared by several commands
+weights_option = click.option(
+    "--weights", type=click.Path(path_type=Path), help="A SkillNet checkpoint."
+)
+mentor_option = click.option(
+    "--mentor",
+    default=GuidanceConfig.mentor,
+    show_default=True,
+    help="A library mentor (TASK-expert or TASK-right, TASK a built-in scenario) or a "
+    ".csv/.npy file of positions (m, 30 Hz) whose first 20 s are the window.",
+)
+seed_option = click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
+
 stderr = Console(stderr=True)
 stdout = Console()
 
@@ -80,9 +93,11 @@ def resolve_hand(
     return base
 
 
-def guidance_config(mentor: str, stiffness: float | None, damping: float | None) -> GuidanceConfig:
+def guidance_config(
+    mentor: str, stiffness: float | None, damping: float | None, weights: Path | None
+) -> GuidanceConfig:
     """The guidance config with the command-line overrides; errors name the flag."""
-    config = GuidanceConfig(mentor=mentor)
+    config = GuidanceConfig(mentor=mentor, weights=str(weights or ""))
     for flag, key, value in (
         ("--stiffness", "stiffness_n_m", None if stiffness is None else (stiffness,) * 3),
         ("--damping", "damping_ns_m", damping),
@@ -196,21 +211,17 @@ def cli() -> None:
     show_default=True,
     help="none: the trainee alone; paper: Eq. 6-7; skill: the product's; damping: viscous field.",
 )
-@click.option(
-    "--mentor",
-    default=GuidanceConfig.mentor,
-    show_default=True,
-    help="Library mentor name (see `skillsim transfer --help`) or a .csv/.npy window (m).",
-)
+@mentor_option
 @click.option("--stiffness", type=float, help="The paper policy's K, N/m (all axes) [100].")
 @click.option("--damping", type=float, help="Damping of skill / damping policies, N s/m [40].")
+@weights_option
 @click.option(
     "--duration",
     type=float,
     callback=_check_duration,
     help=f"Simulated seconds, 1 to {MAX_DURATION_S:g} [default: the scenario's].",
 )
-@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
+@seed_option
 @click.option("--record", type=click.Path(path_type=Path), help="Write a Rerun recording (.rrd).")
 @click.option(
     "--json", "json_path", type=click.Path(path_type=Path), help="Write the figures as JSON."
@@ -234,6 +245,7 @@ def run(
     mentor: str,
     stiffness: float | None,
     damping: float | None,
+    weights: Path | None,
     duration: float | None,
     seed: int,
     record: Path | None,
@@ -254,7 +266,7 @@ def run(
         hand_name=hand,
         hand=profile,
         guidance=guidance,
-        guidance_config=guidance_config(mentor, stiffness, damping),
+        guidance_config=guidance_config(mentor, stiffness, damping, weights),
         seed=seed,
         duration_s=duration,
     )
@@ -334,7 +346,7 @@ def _synthetic_trials(
     show_default=True,
     help="Folder for skillnet.safetensors and skillnet.json.",
 )
-@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
+@seed_option
 @click.option(
     "--epochs", type=click.IntRange(min=1, max=1000), help="Maximum epochs [default: 40]."
 )
@@ -483,14 +495,14 @@ def _load_weights(path: Path | None):
 @click.argument("file", required=False, type=click.Path(path_type=Path))
 @click.option("--scenario", help="Simulate this scenario [default: squiggly].")
 @click.option("--hand", type=click.Choice(sorted(PROFILES)), default="right", show_default=True)
-@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
+@seed_option
 @click.option(
     "--duration",
     type=float,
     callback=_check_duration,
     help="Simulated seconds [default: the scenario's].",
 )
-@click.option("--weights", type=click.Path(path_type=Path), help="A SkillNet checkpoint.")
+@weights_option
 @click.option(
     "--stride",
     type=click.IntRange(min=1),
@@ -564,14 +576,8 @@ def assess(
 @click.option("--scenario", default="squiggly", show_default=True, help="Built-in name or path.")
 @click.option("--hand", type=click.Choice(sorted(PROFILES)), default="left", show_default=True)
 @click.option("--method", type=click.Choice(["paper", "skill"]), default="skill", show_default=True)
-@click.option(
-    "--mentor",
-    default=GuidanceConfig.mentor,
-    show_default=True,
-    help="A library mentor (TASK-expert or TASK-right, TASK a built-in scenario) or a "
-    ".csv/.npy file of positions (m, 30 Hz) whose first 20 s are the window.",
-)
-@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
+@mentor_option
+@seed_option
 @click.option(
     "--start",
     type=click.FloatRange(min=0),
@@ -579,7 +585,7 @@ def assess(
     show_default=True,
     help="Start of the trainee's 20 s window in the simulated trial, s.",
 )
-@click.option("--weights", type=click.Path(path_type=Path), help="A SkillNet checkpoint.")
+@weights_option
 @click.option("--record", type=click.Path(path_type=Path), help="Write N, C, low-pass as .rrd.")
 @click.option("--json", "json_path", type=click.Path(path_type=Path), help="Write the figures.")
 def transfer(
@@ -667,8 +673,8 @@ def transfer(
 @click.option("--trials", type=click.IntRange(1, 50), default=6, show_default=True)
 @click.option("--seeds", type=click.IntRange(1, 100), default=10, show_default=True)
 @click.option("--workers", type=click.IntRange(1, 64), default=2, show_default=True)
-@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
-@click.option("--weights", type=click.Path(path_type=Path), help="A SkillNet checkpoint.")
+@seed_option
+@weights_option
 def reproduce(out: Path, weights: Path | None, **sizes: int) -> None:
     """Regenerate the paper's figures and claims in simulation, for the paper's method and the
     product's: OUT/report.md, OUT/results.json and PNG figures."""

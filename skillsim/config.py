@@ -417,6 +417,7 @@ class GuidanceConfig:
     ``predictor``: Ĉ[t+1] = 2 C[t] - C[t-1] ("extrapolate", Eq. 6) or the median of the last
     ``median_k`` points of C ("median").
     ``mentor``: a name from ``skillsim.mentors`` or the path of a CSV/NPY window.
+    ``weights``: the SkillNet checkpoint the policies use ("" = the shipped weights).
     ``update_every``: samples between two transfers of the ``skill`` policy (the reference is
     carried forward in between); the ``paper`` policy transfers on every sample.
     ``min_history_s``: the ``skill`` policy starts once this much motion is recorded (shorter
@@ -430,6 +431,7 @@ class GuidanceConfig:
     predictor: typing.Literal["extrapolate", "median"] = "extrapolate"
     median_k: int = 5
     mentor: str = "squiggly-expert"
+    weights: str = ""
     update_every: int = 15
     min_history_s: float = 2.0
     energy_tank_j: float = 0.02

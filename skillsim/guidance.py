@@ -95,7 +95,7 @@ class _TransferPolicy(GuidancePolicy):
         mentor: np.ndarray | None = None,
     ) -> None:
         self.config = config
-        self.model = model if model is not None else load_skillnet()
+        self.model = model if model is not None else load_skillnet(config.weights or None)
         window = self.model.config.window
         mentor = mentor if mentor is not None else mentors.load(config.mentor, window)
         self.transfer = SkillTransfer(self.model, mentor, transfer)

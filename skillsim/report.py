@@ -83,6 +83,8 @@ def squiggly_windows(hand: str, count: int, seed: int) -> list[tuple[str, np.nda
 
 
 def transfer_rows(model, windows, method: str, mentor_of) -> list[dict[str, Any]]:
+    """:func:`transfer.evaluate` of every (task, window) with ``method``; ``mentor_of(task)``
+    names the mentor. One row per window (the windows themselves left out)."""
     engines: dict[str, SkillTransfer] = {}
     rows = []
     for task, window in windows:
@@ -428,7 +430,14 @@ def figures(results: dict[str, Any], out: Path) -> list[Path]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    paths = []
+    paths: list[Path] = []
+
+    def save(fig, name: str) -> None:
+        fig.tight_layout()
+        paths.append(out / name)
+        fig.savefig(paths[-1], dpi=110)
+        plt.close(fig)
+
     fig, axes = plt.subplots(1, 4, figsize=(16, 4))
     labels = list(results["transfer"])
     measures = (
@@ -456,10 +465,7 @@ def figures(results: dict[str, Any], out: Path) -> list[Path]:
         ax.set_yscale("log")
         ax.set_title(title)
         ax.legend(fontsize=7)
-    fig.tight_layout()
-    paths.append(out / "fig6bc_transfer.png")
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
+    save(fig, "fig6bc_transfer.png")
 
     fig, ax = plt.subplots(figsize=(7, 3.5))
     diffs = [p["difference"] for p in results["hands"]["pairs"]]
@@ -468,10 +474,7 @@ def figures(results: dict[str, Any], out: Path) -> list[Path]:
     ax.set_xlabel("user x trial")
     ax.set_ylabel("P(expert) right - left")
     ax.set_title("Fig. 6(a): right vs left hand")
-    fig.tight_layout()
-    paths.append(out / "fig6a_hands.png")
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
+    save(fig, "fig6a_hands.png")
 
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.5))
     table = results["mentors"]["table"]
@@ -481,10 +484,7 @@ def figures(results: dict[str, Any], out: Path) -> list[Path]:
         ax.set_yticks(range(len(keys)), [k.replace("|", " ") for k in keys], fontsize=7)
         ax.set_title(key)
     axes[1].set_xscale("log")
-    fig.tight_layout()
-    paths.append(out / "fig5_mentors.png")
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
+    save(fig, "fig5_mentors.png")
 
     fig, axes = plt.subplots(1, 3, figsize=(14, 4))
     loop = results["closed_loop"]["table"]
@@ -512,10 +512,7 @@ def figures(results: dict[str, Any], out: Path) -> list[Path]:
         ax.axhline(0, color="k", lw=0.8)
         ax.set_xticks(range(len(names)), names, rotation=40, ha="right", fontsize=7)
         ax.set_title(title)
-    fig.tight_layout()
-    paths.append(out / "closed_loop.png")
-    fig.savefig(paths[-1], dpi=110)
-    plt.close(fig)
+    save(fig, "closed_loop.png")
     return paths
 
 

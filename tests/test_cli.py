@@ -288,3 +288,31 @@ def test_reproduce_writes_report_figures_and_json(tmp_path, capsys):
     assert skill["max_deviation_mm_worst"] <= 1.0 and skill["tremor_and_noise_below_N"] == 1.0
     assert results["hands"]["total"] == 2
     assert "Closed loop" in stdout_text
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--stiffness", "9999"], "--stiffness: guidance.stiffness_n_m"),
+        (["--damping", "-1"], "--damping: guidance.damping_ns_m"),
+        (["--mentor", "gone.npy"], "gone.npy: file not found"),
+        (["--weights", "gone.safetensors"], "gone.safetensors: checkpoint file not found"),
+    ],
+)
+def test_run_bad_guidance_input_is_one_line_exit_2(tmp_path, capsys, args, message):
+    out_json = tmp_path / "run.json"
+    code, _, err = run_cli(["run", "--duration", "3", *args, "--json", str(out_json)], capsys)
+    assert code == 2
+    assert message in err and len(err.strip().splitlines()) == 1
+    assert not out_json.exists()
+
+
+def test_run_guided_recording_holds_the_guidance(tmp_path, capsys):
+    rrd = tmp_path / "g.rrd"
+    code, out, _ = run_cli(
+        ["run", "--hand", "left", "--duration", "4", "--record", str(rrd)], capsys
+    )
+    assert code == 0 and "mean eps" in out
+    stored = str(RrdReader(str(rrd)).store().summary())
+    for entity in ("world/guidance/enhanced", "world/guidance/reference", "plots/eps"):
+        assert entity in stored

@@ -190,7 +190,7 @@ class SkillGuidance(_TransferPolicy):
             allowed = self.tank / self.sim_dt
             force = force - (power - allowed) / speed2 * velocity  # speed2 > 0 since power > 0
             power = allowed
-        self.tank = min(self.config.energy_tank_j, self.tank - power * self.sim_dt)
+        self.tank = min(self.config.energy_tank_j, max(0.0, self.tank - power * self.sim_dt))
         return force
 
 

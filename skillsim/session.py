@@ -354,7 +354,12 @@ class Session:
             trace.intent[i] = self.trainee.intent
             trace.hand_force[i] = self._hand_force
             trace.joint_angles[i] = self.device.joint_angles()
-            command = self.policy.command(Observation(i, trace.time[i], trace.measured[: i + 1]))
+            try:
+                command = self.policy.command(
+                    Observation(i, trace.time[i], trace.measured[: i + 1])
+                )
+            except FloatingPointError as exc:
+                raise self._diverged(trace, i, started, str(exc)) from None
             status = self.policy.status
             if status is not None:
                 trace.reference[i], trace.enhanced[i] = status.reference, status.enhanced

@@ -43,7 +43,7 @@ import numpy as np
 import torch
 
 from skillsim import metrics
-from skillsim.config import PaperTransferConfig, SkillTransferConfig
+from skillsim.config import PaperTransferConfig, SkillsimError, SkillTransferConfig
 from skillsim.skillnet.data import DataError, check_positions
 from skillsim.skillnet.model import EXPERT, SkillNet
 
@@ -53,6 +53,11 @@ STOP_TARGET = "target"
 STOP_BOUND = "deviation bound"
 STOP_CAP = "iteration cap"
 STOP_ITERATIONS = "iterations done"  # the paper's fixed iteration count
+
+
+class TransferError(SkillsimError, FloatingPointError):
+    """The transfer produced a non-finite window; a guided session stops as diverged."""
+
 
 #: 3rd-difference operator's largest squared singular value (|1 - 3 + 3 - 1| pattern: 2^6)
 _JERK_LIPSCHITZ = 64.0
@@ -107,7 +112,8 @@ class SkillTransfer:
     """Transfer with a fixed SkillNet ``model`` and mentor window ``mentor`` (T, 3) m.
 
     The mentor's Gram matrices and band energies are computed once; :meth:`__call__` enhances
-    one trainee window.
+    one trainee window. ``model`` is put in eval mode with its parameters frozen
+    (``requires_grad=False``): gradients are only ever taken with respect to C.
     """
 
     def __init__(self, model: SkillNet, mentor: np.ndarray, config: TransferConfig) -> None:
@@ -164,7 +170,10 @@ class SkillTransfer:
             current = (current - cfg.step * gradient).detach()
         enhanced = current[0].T.double().numpy()
         if not np.isfinite(enhanced).all():
-            raise FloatingPointError("the paper transfer produced a non-finite window")
+            raise TransferError(
+                "the paper transfer produced a non-finite window (the step is too large for "
+                "these units: lower PaperTransferConfig.step)"
+            )
         return TransferResult(
             enhanced=enhanced,
             expert_before=float(start.probs[0, EXPERT]),

@@ -4,12 +4,17 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from skillsim import session as session_mod
 from skillsim.config import MAX_GUIDANCE_DAMPING, MAX_GUIDANCE_STIFFNESS, GuidanceConfig
-from skillsim.guidance import extrapolate, median_of_last
+from skillsim.guidance import SkillGuidance, extrapolate, load_skillnet, median_of_last
 from skillsim.session import Session, SimulationDiverged, summary
 from tests.conftest import session_config
+
+_MODEL = load_skillnet()
+_SESSION = Session(session_config(duration=1.0))
 
 
 def test_predictors():
@@ -81,3 +86,26 @@ def test_skill_policy_meets_its_goal_on_left_hand_squiggly():
     assert np.mean(tremor) <= 0.75
     assert np.mean(rmse) <= 1.10
     assert max(force) <= 1.4
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    stiffness=st.floats(0.0, MAX_GUIDANCE_STIFFNESS),
+    damping=st.floats(0.0, MAX_GUIDANCE_DAMPING),
+    eps=st.floats(0.0, 1.0),
+    seed=st.integers(0, 2**31 - 1),
+)
+def test_skill_servo_law_never_feeds_more_than_its_tank(stiffness, damping, eps, seed):
+    guidance = GuidanceConfig(skill_stiffness_n_m=(stiffness,) * 3, damping_ns_m=damping)
+    policy = SkillGuidance(guidance, model=_MODEL, mentor=np.zeros((600, 3)))
+    policy.reset(_SESSION)
+    policy.active, policy.eps = True, eps
+    rng = np.random.default_rng(seed)
+    injected = 0.0
+    for _ in range(500):  # random encoder readings and velocities, up to 1 m/s and 20 mm
+        encoder, velocity = 0.02 * rng.standard_normal(3), rng.standard_normal(3)
+        force = policy.servo_force(encoder, velocity, 0.0)
+        assert np.isfinite(force).all()
+        injected += float(force @ velocity) * policy.sim_dt
+        assert injected <= guidance.energy_tank_j + 1e-12
+        assert 0.0 <= policy.tank <= guidance.energy_tank_j + 1e-12

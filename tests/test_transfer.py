@@ -17,6 +17,7 @@ from skillsim.transfer import (
     STOP_ITERATIONS,
     STOP_TARGET,
     SkillTransfer,
+    TransferError,
     deviation_schedule,
     evaluate,
 )
@@ -145,3 +146,17 @@ def test_bad_mentor_is_a_clear_error(model):
     bad[5, 1] = np.inf
     with pytest.raises(DataError, match="mentor: row 6"):
         SkillTransfer(model, bad, SkillTransferConfig())
+
+
+def test_a_failing_transfer_stops_a_guided_run_as_diverged():
+    from skillsim.session import GuidancePolicy, Session, SimulationDiverged
+
+    class Failing(GuidancePolicy):
+        def command(self, observation):
+            if observation.time >= 1.0:
+                raise TransferError("the paper transfer produced a non-finite window")
+            return super().command(observation)
+
+    with pytest.raises(SimulationDiverged, match="non-finite window") as caught:
+        Session(session_config(duration=3.0), Failing()).run()
+    assert len(caught.value.trace.time) == 31

@@ -117,7 +117,12 @@ class PaperGuidance(_TransferPolicy):
 
     name = "paper"
 
-    def __init__(self, config: GuidanceConfig, model=None, mentor=None) -> None:
+    def __init__(
+        self,
+        config: GuidanceConfig,
+        model: SkillNet | None = None,
+        mentor: np.ndarray | None = None,
+    ) -> None:
         super().__init__(config, config.paper, config.stiffness_n_m, model, mentor)
 
     def command(self, observation: Observation) -> ServoCommand:
@@ -138,7 +143,12 @@ class SkillGuidance(_TransferPolicy):
     name = "skill"
     servo_rate = True
 
-    def __init__(self, config: GuidanceConfig, model=None, mentor=None) -> None:
+    def __init__(
+        self,
+        config: GuidanceConfig,
+        model: SkillNet | None = None,
+        mentor: np.ndarray | None = None,
+    ) -> None:
         super().__init__(config, config.skill, config.skill_stiffness_n_m, model, mentor)
         self.damping = config.damping_ns_m
 

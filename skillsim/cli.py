@@ -12,12 +12,14 @@ import shutil
 import subprocess
 import sys
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 import click
 import mujoco
 import numpy as np
+from rich import box
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
@@ -206,10 +208,11 @@ def cli() -> None:
 @click.option("--hand", type=click.Choice(sorted(PROFILES)), default="right", show_default=True)
 @click.option(
     "--guidance",
-    type=click.Choice(sorted(GUIDANCE)),
     default="skill",
     show_default=True,
-    help="none: the trainee alone; paper: Eq. 6-7; skill: the product's; damping: viscous field.",
+    help=f"One of {', '.join(GUIDANCE)}; or module:attr (a GuidancePolicy subclass or a "
+    "function observation -> force in N); or a Stable-Baselines3 .zip trained on "
+    "skillsim/Guidance-v0 (extra 'rl').",
 )
 @mentor_option
 @click.option("--stiffness", type=float, help="The paper policy's K, N/m (all axes) [100].")
@@ -286,6 +289,26 @@ def run(
         stderr.print(f"recording: {record}")
         if spawn:
             _spawn_viewer(record)
+
+
+def _output_folder(out: Path) -> None:
+    """Create the ``--out`` folder (or fail in one line) before any work."""
+    if out.exists() and not out.is_dir():
+        raise SkillsimError(f"--out {out}: exists and is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise SkillsimError(f"--out {out}: cannot create the folder ({exc.strerror})") from None
+    check_writable(out / "summary.md", "--out")
+
+
+def _write_folder(out: Path, writer: Callable[[Path], list[Path]]) -> list[Path]:
+    """Let ``writer`` fill a temporary folder inside ``out``, then move its complete files in."""
+    with tempfile.TemporaryDirectory(dir=out) as tmp:
+        written = writer(Path(tmp))
+        for path in written:
+            shutil.move(str(path), out / path.name)
+    return [out / path.name for path in written]
 
 
 def _progress(label: str, unit: str) -> Progress:
@@ -680,21 +703,86 @@ def reproduce(out: Path, weights: Path | None, **sizes: int) -> None:
     product's: OUT/report.md, OUT/results.json and PNG figures."""
     from skillsim import report
 
-    if out.exists() and not out.is_dir():
-        raise SkillsimError(f"--out {out}: exists and is not a folder")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise SkillsimError(f"--out {out}: cannot create the folder ({exc.strerror})") from None
-    check_writable(out / "report.md", "--out")
+    _output_folder(out)
     model, _ = _load_weights(weights)
     results = report.reproduce(model, report.ReproduceConfig(**sizes), progress=stderr.print)
-    with tempfile.TemporaryDirectory(dir=out) as tmp:  # complete files only, moved at the end
-        written = report.write(results, Path(tmp))
-        for path in written:
-            shutil.move(str(path), out / path.name)
+    written = _write_folder(out, lambda folder: report.write(results, folder))
     stdout.print(report.markdown(results))
     stderr.print(f"written: {', '.join(p.name for p in written)} in {out}")
+
+
+@cli.command(name="compare")
+@click.option(
+    "--policies",
+    default="none,paper,skill,damping,canceller,fixture",
+    show_default=True,
+    help="Comma-separated policy names (as --guidance of `skillsim run` takes them).",
+)
+@click.option("--hands", default="left,right", show_default=True, help="Comma-separated hands.")
+@click.option("--seeds", type=click.IntRange(1, 1000), default=10, show_default=True)
+@click.option("--first-seed", type=click.IntRange(min=0), default=0, show_default=True)
+@click.option("--scenario", default="squiggly", show_default=True, help="Built-in name or path.")
+@click.option(
+    "--duration",
+    type=float,
+    callback=_check_duration,
+    help="Simulated seconds per run [default: the scenario's].",
+)
+@click.option("--out", type=click.Path(path_type=Path), help="Folder for the CSV, table, figure.")
+@click.option("--workers", type=click.IntRange(1, 64), default=2, show_default=True)
+@mentor_option
+def compare_command(
+    policies: str,
+    hands: str,
+    seeds: int,
+    first_seed: int,
+    scenario: str,
+    duration: float | None,
+    out: Path | None,
+    workers: int,
+    mentor: str,
+) -> None:
+    """Run every policy x hand x seed (paired: the same seeds for every policy) and print
+    mean ± std of tracking and path RMSE, tremor and noise energy, ApEn, SkillNet's expert
+    probability and mean/peak force; --out writes results.csv, summary.md and compare.png."""
+    from skillsim import compare
+
+    if out is not None:
+        _output_folder(out)
+    config = compare.CompareConfig(
+        policies=tuple(p.strip() for p in policies.split(",") if p.strip()),
+        hands=tuple(h.strip() for h in hands.split(",") if h.strip()),
+        seeds=seeds,
+        first_seed=first_seed,
+        scenario=scenario,
+        duration_s=duration,
+        workers=workers,
+        guidance=GuidanceConfig(mentor=mentor),
+    )
+    total = len(config.policies) * len(config.hands) * seeds
+    with _progress("comparing", "runs") as bar:
+        job = bar.add_task("compare", total=total, status="")
+        rows = compare.run(config, progress=lambda done, _: bar.update(job, completed=done))
+    summary = compare.table(rows)
+    for hand in config.hands:
+        table = Table(
+            box=box.SIMPLE_HEAD,
+            title=f"{scenario} · {hand} hand · {seeds} paired seeds · mean ± std",
+        )
+        table.add_column("measure")
+        for policy in config.policies:
+            table.add_column(policy, justify="right")
+        entries = [summary[(policy, hand)] for policy in config.policies]
+        table.add_row("diverged runs", *(f"{e['diverged']}/{e['runs']}" for e in entries))
+        for measure in compare.MEASURES:
+            table.add_row(
+                compare.LABELS[measure],
+                *(f"{e[measure][0]:.3g}\n±{e[measure][1]:.2g}" for e in entries),
+            )
+        stdout.print(table)
+    if out is not None:
+        written = _write_folder(out, lambda folder: compare.write(rows, config, folder))
+        stderr.print(f"written: {', '.join(p.name for p in written)} in {out}")
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -407,7 +407,8 @@ MAX_GUIDANCE_DAMPING = 100.0
 class GuidanceConfig:
     """Parameters of the guidance policies (``skillsim.guidance``).
 
-    ``stiffness_n_m``: K = diag(kx, ky, kz) of the ``paper`` policy's spring (Eq. 7), N/m.
+    ``stiffness_n_m``: K = diag(kx, ky, kz) of the ``paper`` policy's spring (Eq. 7) and of
+    the ``fixture``, N/m.
     ``skill_stiffness_n_m``: the ``skill`` policy's spring toward C, N/m (default none: in
     the tremor band a spring lowers the impedance the tremor meets; see
     ``skillsim.guidance``).
@@ -423,6 +424,10 @@ class GuidanceConfig:
     ``min_history_s``: the ``skill`` policy starts once this much motion is recorded (shorter
     windows are the motion so far, mirrored); ``paper`` waits for a full 20 s window.
     ``energy_tank_j``: capacity of the ``skill`` policy's energy tank, J.
+    ``voluntary_cutoff_hz``: the ``skill`` policy's voluntary-velocity low-pass, Hz.
+    ``canceller_band_hz``: the tremor band the ``canceller`` estimates and opposes, Hz.
+    ``fixture_damping_ns_m``: damping of the ``fixture`` spring, N s/m.
+    ``random_force_n``: per-axis amplitude of the ``random`` policy's force, N.
     """
 
     stiffness_n_m: tuple[float, float, float] = (100.0, 100.0, 100.0)
@@ -436,6 +441,9 @@ class GuidanceConfig:
     min_history_s: float = 2.0
     energy_tank_j: float = 0.02
     voluntary_cutoff_hz: float = 8.0
+    canceller_band_hz: tuple[float, float] = (6.0, 12.0)
+    fixture_damping_ns_m: float = 2.0
+    random_force_n: float = 1.0
     paper: PaperTransferConfig = dataclasses.field(default_factory=PaperTransferConfig)
     skill: SkillTransferConfig = dataclasses.field(default_factory=SkillTransferConfig)
 
@@ -465,6 +473,25 @@ class GuidanceConfig:
             self.min_history_s,
         )
         require(0 <= self.energy_tank_j <= 1, "energy_tank_j", "0 to 1 J", self.energy_tank_j)
+        low, high = self.canceller_band_hz
+        require(
+            0.5 <= low < high <= 14.0,
+            "canceller_band_hz",
+            "a band [low, high] within 0.5 to 14 Hz",
+            self.canceller_band_hz,
+        )
+        require(
+            0 <= self.fixture_damping_ns_m <= MAX_GUIDANCE_DAMPING,
+            "fixture_damping_ns_m",
+            f"0 to {MAX_GUIDANCE_DAMPING:g} N s/m",
+            self.fixture_damping_ns_m,
+        )
+        require(
+            0 <= self.random_force_n <= 8.5,
+            "random_force_n",
+            "0 to 8.5 N",
+            self.random_force_n,
+        )
         require(
             0.5 <= self.voluntary_cutoff_hz <= 8,
             "voluntary_cutoff_hz",

@@ -35,11 +35,14 @@ impedance scaled by eps), made stable and useful without knowing the target path
   K_s = 0 by default: the transfer then sets eps (SkillNet on N) and the recorded reference
   C, not the force's direction; ``skillsim reproduce`` reports both settings.
 
-``damping``: a viscous field F = -B v_enc, the classic reference.
+``damping``: a viscous field F = -B v_enc, the classic reference. ``canceller``: a
+band-limited tremor canceller. ``fixture``: a virtual fixture toward the known path (an
+oracle). ``random``: random forces, a sanity check.
 """
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -220,6 +223,107 @@ class DampingGuidance(GuidancePolicy):
         return self.command_
 
 
+def bandpass_coefficients(low_hz: float, high_hz: float, dt: float) -> np.ndarray:
+    """Biquad band-pass (RBJ cookbook, 0 dB peak) between ``low_hz`` and ``high_hz`` at the
+    sample period ``dt``: (b0, b1, b2, a1, a2), a0 normalised to 1."""
+    centre = math.sqrt(low_hz * high_hz)
+    omega = 2 * math.pi * centre * dt
+    alpha = math.sin(omega) / (2 * centre / (high_hz - low_hz))
+    a0 = 1 + alpha
+    return np.array([alpha, 0.0, -alpha, -2 * math.cos(omega), 1 - alpha]) / a0
+
+
+class TremorCanceller(GuidancePolicy):
+    """A band-limited tremor canceller on the 1 kHz encoder stream.
+
+    In the spirit of the weighted-frequency Fourier linear combiner of active tremor
+    compensation: estimate the tremor component of the motion and oppose it, leaving the
+    voluntary motion alone. The estimate is a causal biquad band-pass of the encoder
+    (``canceller_band_hz``, default 6-12 Hz) at the servo rate; in place of the WFLC's
+    adaptive frequency the band is fixed (the simulated tremor's band is known). The force
+    opposes the estimate's velocity, F = -B v_band (B = ``damping_ns_m``): a damper that only
+    sees the tremor band.
+    """
+
+    name = "canceller"
+    servo_rate = True
+
+    def __init__(self, config: GuidanceConfig) -> None:
+        self.config = config
+
+    def reset(self, session: Session) -> None:
+        super().reset(session)
+        self.dt = session.config.sim.sim_dt
+        self.coefficients = bandpass_coefficients(*self.config.canceller_band_hz, self.dt)
+        self.inputs = np.zeros((2, 3))  # x[n-1], x[n-2]
+        self.outputs = np.zeros((2, 3))  # y[n-1], y[n-2]
+        self.started = False
+
+    def servo_force(self, encoder: np.ndarray, velocity: np.ndarray, t: float) -> np.ndarray:
+        if not self.started:  # start the filter at rest on the current position
+            self.inputs[:] = encoder
+            self.started = True
+        b0, b1, b2, a1, a2 = self.coefficients
+        band = (
+            b0 * encoder
+            + b1 * self.inputs[0]
+            + b2 * self.inputs[1]
+            - a1 * self.outputs[0]
+            - a2 * self.outputs[1]
+        )
+        band_velocity = (band - self.outputs[0]) / self.dt
+        self.inputs[1], self.inputs[0] = self.inputs[0], encoder
+        self.outputs[1], self.outputs[0] = self.outputs[0], band
+        return -self.config.damping_ns_m * band_velocity
+
+
+class VirtualFixture(GuidancePolicy):
+    """A guidance virtual fixture: a spring toward the closest point of the known target path
+    (K = ``stiffness_n_m``), with a little damping (``fixture_damping_ns_m``). An oracle: it
+    knows the task, which SkillNet's guidance does not."""
+
+    name = "fixture"
+
+    def __init__(self, config: GuidanceConfig) -> None:
+        self.config = config
+
+    def reset(self, session: Session) -> None:
+        super().reset(session)
+        self.path = session.config.scenario.path_points(4000)
+        self.stiffness = np.asarray(self.config.stiffness_n_m, dtype=float)
+        self.damping = np.full(3, self.config.fixture_damping_ns_m)
+
+    def command(self, observation: Observation) -> ServoCommand:
+        position = observation.encoder_history[-1]
+        closest = self.path[np.argmin(np.sum((self.path - position) ** 2, axis=1))]
+        return ImpedanceCommand(closest, self.stiffness, self.damping)
+
+
+class RandomGuidance(GuidancePolicy):
+    """A random force, uniform in each axis within +/- ``random_force_n``, new every sample
+    (seeded from the session's seed): a sanity check that guidance is not free."""
+
+    name = "random"
+
+    def __init__(self, config: GuidanceConfig) -> None:
+        self.config = config
+
+    def reset(self, session: Session) -> None:
+        super().reset(session)
+        self.rng = np.random.default_rng([session.config.seed, 7])
+
+    def command(self, observation: Observation) -> ServoCommand:
+        limit = self.config.random_force_n
+        return ForceCommand(self.rng.uniform(-limit, limit, 3))
+
+
 session.GUIDANCE.update(
-    {"paper": PaperGuidance, "skill": SkillGuidance, "damping": DampingGuidance}
+    {
+        "paper": PaperGuidance,
+        "skill": SkillGuidance,
+        "damping": DampingGuidance,
+        "canceller": TremorCanceller,
+        "fixture": VirtualFixture,
+        "random": RandomGuidance,
+    }
 )

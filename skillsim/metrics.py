@@ -187,3 +187,15 @@ def lowpass_at_deviation(
         else:
             high = middle
     return lowpass(x, rate_hz, high), float(high)
+
+
+def path_distance(x: np.ndarray, path: np.ndarray, chunk: int = 256) -> np.ndarray:
+    """Distance (N,) from each point of ``x`` (N, 3) to the nearest vertex of the densely
+    sampled path ``path`` (M, 3); same unit. Chunked to keep memory at O(chunk M)."""
+    x, path = np.asarray(x, dtype=float), np.asarray(path, dtype=float)
+    out = np.empty(len(x))
+    for start in range(0, len(x), chunk):
+        block = x[start : start + chunk]
+        squared = np.sum((block[:, None, :] - path[None, :, :]) ** 2, axis=2)
+        out[start : start + chunk] = np.sqrt(squared.min(axis=1))
+    return out

@@ -20,7 +20,6 @@ it applies, every number from a fixed seed:
 from __future__ import annotations
 
 import dataclasses
-import functools
 import itertools
 import json
 import os
@@ -29,12 +28,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
 
-from skillsim import cohort, mentors, scenario, trainee
+from skillsim import cohort, compare, mentors, trainee
 from skillsim.config import GuidanceConfig, PaperTransferConfig, SkillTransferConfig
-from skillsim.guidance import load_skillnet
-from skillsim.session import Session, SessionConfig, SimulationDiverged, summary
 from skillsim.skillnet.data import sliding_windows
 from skillsim.skillnet.train import expert_probability
 from skillsim.transfer import SkillTransfer, evaluate
@@ -236,53 +232,10 @@ def closed_loop_policies() -> dict[str, tuple[str, GuidanceConfig]]:
     return policies
 
 
-#: per-run figures of the closed-loop comparison (keys of :func:`session.summary`)
-LOOP_MEASURES = (
-    "tremor_energy",
-    "tracking_rmse_mm",
-    "apen",
-    "noise_energy",
-    "mean_force_n",
-    "peak_force_n",
-    "mean_eps",
-)
-
-
 def closed_loop_run(job: tuple[str, str, GuidanceConfig, int]) -> dict[str, Any]:
-    """One left-hand squiggly run: ``LOOP_MEASURES``, SkillNet's expert probability of the
-    executed trajectory (mean over its 20 s windows) and the divergence message, if any."""
-    torch.set_num_threads(1)
+    """One left-hand squiggly run (:func:`compare.trial`), labelled."""
     label, policy, guidance, seed = job
-    config = SessionConfig(
-        scenario=scenario.load("squiggly"),
-        hand_name="left",
-        hand=trainee.PROFILES["left"],
-        guidance=policy,
-        guidance_config=guidance,
-        seed=seed,
-    )
-    diverged = None
-    try:
-        trace = Session(config).run()
-    except SimulationDiverged as exc:
-        trace, diverged = exc.trace, str(exc)
-    figures = summary(trace)
-    expert = None
-    if len(trace.time) >= WINDOW:
-        windows = sliding_windows(trace.measured, WINDOW, WINDOW)
-        expert = float(expert_probability(_shipped_skillnet(), windows).mean())
-    return {
-        "label": label,
-        "seed": seed,
-        "diverged": diverged,
-        "expert_prob": expert,
-        **{key: figures[key] for key in LOOP_MEASURES},
-    }
-
-
-@functools.cache
-def _shipped_skillnet():
-    return load_skillnet()
+    return {"label": label, **compare.trial(policy, guidance, "squiggly", "left", seed)}
 
 
 def closed_loop_experiment(config: ReproduceConfig) -> dict[str, Any]:

@@ -15,9 +15,11 @@ loop only feeds the hand's commands to ``mj_step``.
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import math
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import mujoco
@@ -25,6 +27,7 @@ import numpy as np
 
 from skillsim import metrics, trainee
 from skillsim.config import (
+    ConfigError,
     DeviceConfig,
     GuidanceConfig,
     HandProfile,
@@ -44,6 +47,8 @@ MAX_TRACKING_ERROR_M = 0.15
 #: loop counts as unstable (a stable guidance injects millijoules)
 MAX_INJECTED_ENERGY_J = 0.25
 ENERGY_WINDOW_S = 1.0
+#: vertices of the densely sampled path for ``path_rmse_mm`` (0.1 mm apart on a 0.4 m path)
+PATH_POINTS = 4000
 
 
 class SimulationDiverged(SkillsimError):
@@ -68,14 +73,17 @@ class ForceCommand:
 
 @dataclasses.dataclass(frozen=True)
 class ImpedanceCommand:
-    """Servo F = K (reference - x_enc) - B v_enc every physics step until the next sample.
+    """Servo F = K (reference - x_enc) - B v_enc + force every physics step until the next
+    sample.
 
-    ``reference`` (3,) m, ``stiffness`` (3,) N/m and ``damping`` (3,) N s/m, diagonal.
+    ``reference`` (3,) m, ``stiffness`` (3,) N/m and ``damping`` (3,) N s/m, diagonal;
+    ``force`` (3,) N, an optional feed-forward force added to the law.
     """
 
     reference: np.ndarray
     stiffness: np.ndarray
     damping: np.ndarray
+    force: np.ndarray | None = None
 
 
 ServoCommand = ForceCommand | ImpedanceCommand
@@ -139,6 +147,54 @@ class NoGuidance(GuidancePolicy):
 #: policy name -> factory taking the :class:`GuidanceConfig`; ``skillsim.guidance`` adds its
 #: policies on import (``import skillsim`` does it)
 GUIDANCE: dict[str, Callable[[GuidanceConfig], GuidancePolicy]] = {"none": NoGuidance}
+#: file suffix -> loader of a saved policy (``path -> factory``); ``skillsim.envs`` adds
+#: ``.zip`` (a Stable-Baselines3 model trained on ``skillsim/Guidance-v0``)
+POLICY_FILES: dict[str, Callable[[str], Callable[[GuidanceConfig], GuidancePolicy]]] = {}
+
+
+class FunctionPolicy(GuidancePolicy):
+    """A user's function ``function(observation) -> force`` (3,) N as a policy."""
+
+    def __init__(self, function: Callable[[Observation], np.ndarray], name: str) -> None:
+        self.function = function
+        self.name = name
+
+    def command(self, observation: Observation) -> ServoCommand:
+        force = np.asarray(self.function(observation), dtype=float)
+        if force.shape != (3,):
+            raise FloatingPointError(f"{self.name} returned {force!r}, not a (3,) force in N")
+        return ForceCommand(force)
+
+
+def is_user_policy(name: str) -> bool:
+    """Whether ``name`` names a user's policy: ``module:attr`` or a saved policy file."""
+    return ":" in name or Path(name).suffix in POLICY_FILES
+
+
+def policy_factory(name: str) -> Callable[[GuidanceConfig], GuidancePolicy]:
+    """The factory of the guidance policy ``name``: a registered name (``GUIDANCE``),
+    ``module:attr`` (a :class:`GuidancePolicy` subclass, built with the
+    :class:`GuidanceConfig`, or a function ``observation -> force (3,) N``) or a saved
+    policy file (``POLICY_FILES``). Unknown names raise :class:`ConfigError`."""
+    if name in GUIDANCE:
+        return GUIDANCE[name]
+    if Path(name).suffix in POLICY_FILES:
+        return POLICY_FILES[Path(name).suffix](name)
+    if ":" in name:
+        module_name, _, attr = name.partition(":")
+        try:
+            target = getattr(importlib.import_module(module_name), attr)
+        except (ImportError, AttributeError) as exc:
+            raise ConfigError(f"guidance {name!r}: cannot load it ({exc})") from None
+        if isinstance(target, type) and issubclass(target, GuidancePolicy):
+            return target
+        if callable(target):
+            return lambda _config: FunctionPolicy(target, name)
+        raise ConfigError(f"guidance {name!r}: not a GuidancePolicy subclass or a function")
+    raise ConfigError(
+        f"guidance: expected one of {', '.join(GUIDANCE)}, module:attr or a policy file "
+        f"({', '.join(POLICY_FILES) or 'none registered'}), got {name!r}"
+    )
 
 
 # --- configuration and trace -----------------------------------------------------------------
@@ -167,7 +223,10 @@ class SessionConfig:
                 self.duration_s,
             )
         require(
-            self.guidance in GUIDANCE, "guidance", f"one of {', '.join(GUIDANCE)}", self.guidance
+            self.guidance in GUIDANCE or is_user_policy(self.guidance),
+            "guidance",
+            f"one of {', '.join(GUIDANCE)}, module:attr or a policy file",
+            self.guidance,
         )
 
     @property
@@ -230,11 +289,14 @@ class Trace:
 
 
 def summary(trace: Trace) -> dict[str, Any]:
-    """The run's headline figures (mm at this edge; energies are band RMS in mm). ``mean_eps``
-    and ``max_deviation_mm`` are over the guided samples (None without guidance)."""
+    """The run's headline figures (mm at this edge; energies are band RMS in mm).
+    ``tracking_rmse_mm`` is against the moving target point, ``path_rmse_mm`` against the
+    closest point of the path (what a virtual fixture corrects). ``mean_eps`` and
+    ``max_deviation_mm`` are over the guided samples (None without guidance)."""
     cfg = trace.config
     force = np.linalg.norm(trace.device_force, axis=1)
     guided = np.isfinite(trace.eps)
+    path = cfg.scenario.path_points(PATH_POINTS)
     sim_seconds = len(trace.time) * cfg.sim.sample_dt
     return {
         "scenario": cfg.scenario.name,
@@ -245,6 +307,8 @@ def summary(trace: Trace) -> dict[str, Any]:
         "wall_seconds": trace.wall_seconds,
         "realtime_factor": sim_seconds / trace.wall_seconds if trace.wall_seconds > 0 else None,
         "tracking_rmse_mm": 1e3 * metrics.rmse(trace.measured, trace.target),
+        "path_rmse_mm": 1e3
+        * float(np.sqrt(np.mean(metrics.path_distance(trace.measured, path) ** 2))),
         "tremor_energy": 1e3 * metrics.tremor_energy(trace.measured, trace.rate_hz),
         "noise_energy": 1e3 * metrics.noise_energy(trace.measured, trace.rate_hz),
         "apen": metrics.apen_3d(trace.measured),
@@ -282,7 +346,9 @@ class Session:
     def __init__(self, config: SessionConfig, policy: GuidancePolicy | None = None) -> None:
         self.config = config
         self.policy = (
-            policy if policy is not None else GUIDANCE[config.guidance](config.guidance_config)
+            policy
+            if policy is not None
+            else policy_factory(config.guidance)(config.guidance_config)
         )
         seeds = np.random.SeedSequence(config.seed).spawn(2)
         spec = load_spec()
@@ -325,9 +391,28 @@ class Session:
 
     def run(self, progress: Callable[[int, int], None] | None = None) -> Trace:
         """Simulate the whole trial; ``progress(done, total)`` is called every 30 samples."""
-        cfg, m, d = self.config, self.model, self.data
-        n, steps = cfg.n_samples, cfg.sim.steps_per_sample
-        trace = Trace(
+        n = self.config.n_samples
+        self.start()
+        for i in range(n):
+            observation = self.observe(i)
+            try:
+                command = self.policy.command(observation)
+            except FloatingPointError as exc:
+                raise self._diverged(i, str(exc)) from None
+            self.advance(i, command)
+            if progress is not None and (i + 1) % 30 == 0:
+                progress(i + 1, n)
+        if progress is not None:
+            progress(n, n)
+        return self.finish()
+
+    def start(self) -> Trace:
+        """Begin a trial: the empty trace, the policy's reset. Then, for every sample ``i``,
+        :meth:`observe` and :meth:`advance`; :meth:`finish` returns the trace (this is what
+        :meth:`run` does, and what the Gymnasium env does one step at a time)."""
+        cfg = self.config
+        n = cfg.n_samples
+        self.trace = Trace(
             config=cfg,
             time=np.arange(n) * cfg.sim.sample_dt,
             target=self.targets[:n].copy(),
@@ -340,101 +425,99 @@ class Session:
             deviation=np.full(n, np.nan),
             device_energy=np.zeros(n),
         )
-        window = max(1, round(ENERGY_WINDOW_S / cfg.sim.sample_dt))
-        sim_dt = cfg.sim.sim_dt
-        hand_ctrl = self._hand_ctrl
         self.policy.reset(self)
-        started = time.perf_counter()
+        self._started = time.perf_counter()
         self._peak = 0.0
-        device_active = True  # motor torques may be non-zero
-        for i in range(n):
-            mujoco.mj_forward(m, d)  # kinematics and forces of the state at this sample
-            trace.measured[i] = self.device.read_encoder()
-            trace.true[i] = self.device.tip_position()
-            trace.intent[i] = self.trainee.intent
-            trace.hand_force[i] = self._hand_force
-            trace.joint_angles[i] = self.device.joint_angles()
-            try:
-                command = self.policy.command(
-                    Observation(i, trace.time[i], trace.measured[: i + 1])
+        self._device_active = True  # motor torques may be non-zero
+        return self.trace
+
+    def observe(self, i: int) -> Observation:
+        """Record sample ``i`` of the state (encoder, true tip, intent, hand force, joints) and
+        return what a policy sees."""
+        trace = self.trace
+        mujoco.mj_forward(self.model, self.data)  # kinematics and forces at this sample
+        trace.measured[i] = self.device.read_encoder()
+        trace.true[i] = self.device.tip_position()
+        trace.intent[i] = self.trainee.intent
+        trace.hand_force[i] = self._hand_force
+        trace.joint_angles[i] = self.device.joint_angles()
+        return Observation(i, trace.time[i], trace.measured[: i + 1])
+
+    def advance(self, i: int, command: ServoCommand) -> None:
+        """Step the physics through sample period ``i`` under ``command`` (evaluated by the
+        servo at every physics step); raises :class:`SimulationDiverged` if the loop failed."""
+        cfg, m, d, trace = self.config, self.model, self.data, self.trace
+        steps, sim_dt = cfg.sim.steps_per_sample, cfg.sim.sim_dt
+        status = self.policy.status
+        if status is not None:
+            trace.reference[i], trace.enhanced[i] = status.reference, status.enhanced
+            trace.eps[i], trace.deviation[i] = status.eps, status.deviation_m
+        hand = self.trainee.hand_commands(i, trace.true[i])
+        hand_ctrl = self._hand_ctrl
+        idle = isinstance(command, ForceCommand) and not command.force.any()
+        if idle and not self.policy.servo_rate:
+            if self._device_active:
+                self.device.apply_force(np.zeros(3))
+                self._device_active = False
+            self._last_encoder = None  # the velocity filter restarts with the next servo law
+            for k in range(steps):
+                hand_ctrl[:] = hand[k]
+                mujoco.mj_step(m, d)
+        else:
+            self._device_active = True
+            total = np.zeros(3)
+            energy = 0.0
+            for k in range(steps):
+                mujoco.mj_step1(m, d)  # positions and velocities of this step, fresh
+                force = self._servo(command, d.time)
+                try:
+                    applied = self.device.apply_force(force)
+                except FloatingPointError as exc:
+                    raise self._diverged(i, str(exc)) from None
+                total += applied
+                energy += float(applied @ self._velocity) * sim_dt
+                self._peak = max(self._peak, math.sqrt(float(applied @ applied)))
+                hand_ctrl[:] = hand[k]
+                mujoco.mj_step2(m, d)
+            trace.device_force[i] = total / steps
+            trace.device_energy[i] = energy
+            window = max(1, round(ENERGY_WINDOW_S / cfg.sim.sample_dt))
+            injected = float(trace.device_energy[max(0, i + 1 - window) : i + 1].sum())
+            if injected > MAX_INJECTED_ENERGY_J:
+                reason = (
+                    f"the guidance fed {injected:.2g} J into the hand within "
+                    f"{ENERGY_WINDOW_S:g} s (limit {MAX_INJECTED_ENERGY_J:g} J): growing energy"
                 )
-            except FloatingPointError as exc:
-                raise self._diverged(trace, i, started, str(exc)) from None
-            status = self.policy.status
-            if status is not None:
-                trace.reference[i], trace.enhanced[i] = status.reference, status.enhanced
-                trace.eps[i], trace.deviation[i] = status.eps, status.deviation_m
-            hand = self.trainee.hand_commands(i, trace.true[i])
-            idle = isinstance(command, ForceCommand) and not command.force.any()
-            if idle and not self.policy.servo_rate:
-                if device_active:
-                    self.device.apply_force(np.zeros(3))
-                    device_active = False
-                self._last_encoder = None  # the velocity filter restarts with the next servo law
-                for k in range(steps):
-                    hand_ctrl[:] = hand[k]
-                    mujoco.mj_step(m, d)
-            else:
-                device_active = True
-                total = np.zeros(3)
-                energy = 0.0
-                for k in range(steps):
-                    mujoco.mj_step1(m, d)  # positions and velocities of this step, fresh
-                    force = self._servo(command, d.time)
-                    try:
-                        applied = self.device.apply_force(force)
-                    except FloatingPointError as exc:
-                        raise self._diverged(trace, i, started, str(exc)) from None
-                    total += applied
-                    energy += float(applied @ self._velocity) * sim_dt
-                    self._peak = max(self._peak, math.sqrt(float(applied @ applied)))
-                    hand_ctrl[:] = hand[k]
-                    mujoco.mj_step2(m, d)
-                trace.device_force[i] = total / steps
-                trace.device_energy[i] = energy
-                injected = float(trace.device_energy[max(0, i + 1 - window) : i + 1].sum())
-                if injected > MAX_INJECTED_ENERGY_J:
-                    reason = (
-                        f"the guidance fed {injected:.2g} J into the hand within "
-                        f"{ENERGY_WINDOW_S:g} s (limit {MAX_INJECTED_ENERGY_J:g} J): growing energy"
-                    )
-                    raise self._diverged(trace, i, started, reason)
-            if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
-                raise self._diverged(trace, i, started, "MuJoCo reported an unstable acceleration")
-            if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
-                raise self._diverged(trace, i, started, "non-finite joint state")
-            if np.abs(d.qvel).max() > MAX_JOINT_SPEED:
-                reason = f"joint speed above {MAX_JOINT_SPEED:g} rad/s"
-                raise self._diverged(trace, i, started, reason)
-            if np.linalg.norm(trace.true[i] - trace.target[i]) > MAX_TRACKING_ERROR_M:
-                raise self._diverged(
-                    trace,
-                    i,
-                    started,
-                    f"the stylus is more than {1e3 * MAX_TRACKING_ERROR_M:g} mm off the target: "
-                    "the trainee's visual feedback "
-                    "loop is unstable for these hand parameters (a soft or heavy hand needs a "
-                    "longer correction_time_s)",
-                )
-            if progress is not None and (i + 1) % 30 == 0:
-                progress(i + 1, n)
+                raise self._diverged(i, reason)
+        if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
+            raise self._diverged(i, "MuJoCo reported an unstable acceleration")
+        if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
+            raise self._diverged(i, "non-finite joint state")
+        if np.abs(d.qvel).max() > MAX_JOINT_SPEED:
+            raise self._diverged(i, f"joint speed above {MAX_JOINT_SPEED:g} rad/s")
+        if np.linalg.norm(trace.true[i] - trace.target[i]) > MAX_TRACKING_ERROR_M:
+            raise self._diverged(
+                i,
+                f"the stylus is more than {1e3 * MAX_TRACKING_ERROR_M:g} mm off the target: "
+                "the trainee's visual feedback loop is unstable for these hand parameters (a "
+                "soft or heavy hand needs a longer correction_time_s)",
+            )
+
+    def finish(self, count: int | None = None) -> Trace:
+        """The trace of the first ``count`` samples (default: all), with peak force and wall
+        time filled in."""
+        trace = self.trace if count is None else self.trace.truncated(count)
         trace.peak_force_n = self._peak
-        trace.wall_seconds = time.perf_counter() - started
-        if progress is not None:
-            progress(n, n)
+        trace.wall_seconds = time.perf_counter() - self._started
         return trace
 
-    def _diverged(
-        self, trace: Trace, index: int, started: float, reason: str
-    ) -> SimulationDiverged:
+    def _diverged(self, index: int, reason: str) -> SimulationDiverged:
         """The divergence error for sample ``index``, carrying the samples up to it."""
-        trace.wall_seconds = time.perf_counter() - started
-        trace.peak_force_n = self._peak
         return SimulationDiverged(
-            f"simulation diverged at t = {trace.time[index]:.3f} s with guidance "
+            f"simulation diverged at t = {self.trace.time[index]:.3f} s with guidance "
             f"{self.config.guidance!r}, hand {self.config.hand_name!r} ({reason}); "
             "the samples before it are kept",
-            trace.truncated(index + 1),
+            self.finish(index + 1),
         )
 
     def _servo(self, command: ServoCommand, t: float) -> np.ndarray:
@@ -450,6 +533,8 @@ class Session:
             force = command.stiffness * (command.reference - encoder) - command.damping * (
                 self._velocity
             )
+            if command.force is not None:
+                force = force + command.force
         else:
             force = np.asarray(command.force, dtype=float)
         if self.policy.servo_rate:

@@ -1,0 +1,219 @@
+"""Paired comparison of guidance policies on the simulated trainee (``skillsim compare``).
+
+Every policy x hand x seed is one run of the same loop as ``skillsim run``; the same seeds
+are used for every policy, so differences are paired. Results: one row per run
+(``results.csv``), mean ± std per policy and hand (``summary.md``), and PNG figures.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import functools
+import math
+import os
+from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from skillsim import scenario as scenario_mod
+from skillsim.config import ConfigError, GuidanceConfig
+from skillsim.guidance import load_skillnet
+from skillsim.session import Session, SessionConfig, SimulationDiverged, policy_factory, summary
+from skillsim.skillnet.data import sliding_windows
+from skillsim.skillnet.train import expert_probability
+from skillsim.trainee import PROFILES
+
+WINDOW = 600  # samples of a SkillNet window
+#: per-run measures, in the table's order (units in ``LABELS``)
+MEASURES = (
+    "tracking_rmse_mm",
+    "path_rmse_mm",
+    "tremor_energy",
+    "noise_energy",
+    "apen",
+    "expert_prob",
+    "mean_force_n",
+    "peak_force_n",
+)
+LABELS = {
+    "tracking_rmse_mm": "tracking RMSE (mm)",
+    "path_rmse_mm": "path RMSE (mm)",
+    "tremor_energy": "tremor energy (mm)",
+    "noise_energy": "noise energy (mm)",
+    "apen": "ApEn",
+    "expert_prob": "SkillNet P(expert)",
+    "mean_force_n": "mean force (N)",
+    "peak_force_n": "peak force (N)",
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class CompareConfig:
+    """What to compare: ``policies`` (names as ``skillsim run --guidance`` takes them) x
+    ``hands`` x ``seeds`` seeds from ``first_seed``, on ``scenario`` for ``duration_s``."""
+
+    policies: tuple[str, ...]
+    hands: tuple[str, ...] = ("left",)
+    seeds: int = 10
+    scenario: str = "squiggly"
+    duration_s: float | None = None
+    workers: int = 2
+    first_seed: int = 0
+    guidance: GuidanceConfig = dataclasses.field(default_factory=GuidanceConfig)
+
+    def __post_init__(self) -> None:
+        if not self.policies:
+            raise ConfigError("policies: expected at least one policy name")
+        for policy in self.policies:
+            policy_factory(policy)  # an unknown or unloadable policy fails before any run
+        for hand in self.hands:
+            if hand not in PROFILES:
+                raise ConfigError(f"hands: expected names from {', '.join(PROFILES)}, got {hand!r}")
+        scenario_mod.load(self.scenario)
+
+
+@functools.cache
+def _shipped_skillnet():
+    return load_skillnet()
+
+
+def trial(
+    policy: str,
+    guidance: GuidanceConfig,
+    task: str,
+    hand: str,
+    seed: int,
+    duration_s: float | None = None,
+) -> dict[str, Any]:
+    """One run: ``MEASURES`` (SkillNet's expert probability is the mean over the executed
+    trajectory's 20 s windows, None if shorter), ``mean_eps`` and the divergence message."""
+    torch.set_num_threads(1)
+    loaded = scenario_mod.load(task)
+    config = SessionConfig(
+        scenario=loaded,
+        hand_name=hand,
+        hand=loaded.hand(PROFILES[hand]),
+        guidance=policy,
+        guidance_config=guidance,
+        seed=seed,
+        duration_s=duration_s,
+    )
+    diverged = None
+    try:
+        trace = Session(config).run()
+    except SimulationDiverged as exc:
+        trace, diverged = exc.trace, str(exc)
+    figures = summary(trace)
+    figures["expert_prob"] = None
+    if len(trace.time) >= WINDOW:
+        windows = sliding_windows(trace.measured, WINDOW, WINDOW)
+        figures["expert_prob"] = float(expert_probability(_shipped_skillnet(), windows).mean())
+    return {
+        "policy": policy,
+        "hand": hand,
+        "seed": seed,
+        "diverged": diverged,
+        "mean_eps": figures["mean_eps"],
+        **{key: figures[key] for key in MEASURES},
+    }
+
+
+def _trial_job(job: tuple) -> dict[str, Any]:
+    return trial(*job)
+
+
+def run(
+    config: CompareConfig, progress: Callable[[int, int], None] | None = None
+) -> list[dict[str, Any]]:
+    """Every policy x hand x seed of ``config``, in ``config.workers`` processes."""
+    jobs = [
+        (policy, config.guidance, config.scenario, hand, config.first_seed + s, config.duration_s)
+        for policy in config.policies
+        for hand in config.hands
+        for s in range(config.seeds)
+    ]
+    rows: list[dict[str, Any]] = []
+    if config.workers > 1:
+        with ProcessPoolExecutor(config.workers) as pool:
+            for row in pool.map(_trial_job, jobs):
+                rows.append(row)
+                if progress is not None:
+                    progress(len(rows), len(jobs))
+    else:
+        for job in jobs:
+            rows.append(_trial_job(job))
+            if progress is not None:
+                progress(len(rows), len(jobs))
+    return rows
+
+
+def table(rows: list[dict[str, Any]]) -> dict[tuple[str, str], dict[str, Any]]:
+    """(policy, hand) -> runs, diverged and (mean, std) of every measure over the runs that
+    did not diverge (std with ddof = 1; NaN for one run)."""
+    out: dict[tuple[str, str], dict[str, Any]] = {}
+    for key in dict.fromkeys((r["policy"], r["hand"]) for r in rows):
+        mine = [r for r in rows if (r["policy"], r["hand"]) == key]
+        ok = [r for r in mine if r["diverged"] is None]
+        entry: dict[str, Any] = {"runs": len(mine), "diverged": len(mine) - len(ok)}
+        for measure in MEASURES:
+            values = np.array([r[measure] for r in ok if r[measure] is not None], dtype=float)
+            mean = float(values.mean()) if values.size else math.nan
+            std = float(values.std(ddof=1)) if values.size > 1 else math.nan
+            entry[measure] = (mean, std)
+        out[key] = entry
+    return out
+
+
+def markdown(rows: list[dict[str, Any]], config: CompareConfig) -> str:
+    """The summary table (mean ± std per policy and hand) as markdown."""
+    lines = [
+        f"# skillsim compare · {config.scenario} · seeds {config.first_seed}-"
+        f"{config.first_seed + config.seeds - 1} (paired across policies)",
+        "",
+        "| policy | hand | runs | diverged | " + " | ".join(LABELS[m] for m in MEASURES) + " |",
+        "|---|---|---|---|" + "---|" * len(MEASURES),
+    ]
+    for (policy, hand), entry in table(rows).items():
+        cells = [f"{m:.4g} ± {s:.2g}" for m, s in (entry[k] for k in MEASURES)]
+        lines.append(
+            f"| {policy} | {hand} | {entry['runs']} | {entry['diverged']} | "
+            + " | ".join(cells)
+            + " |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def write(rows: list[dict[str, Any]], config: CompareConfig, out: Path) -> list[Path]:
+    """``results.csv``, ``summary.md`` and ``compare.png`` in the folder ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    fields = ["policy", "hand", "seed", "diverged", "mean_eps", *MEASURES]
+    with (out / "results.csv").open("w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=fields)
+        writer.writeheader()
+        writer.writerows(rows)
+    (out / "summary.md").write_text(markdown(rows, config))
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    summary_table = table(rows)
+    keys = list(summary_table)
+    shown = ("tracking_rmse_mm", "path_rmse_mm", "tremor_energy", "expert_prob", "mean_force_n")
+    fig, axes = plt.subplots(1, len(shown), figsize=(4 * len(shown), 4))
+    for ax, measure in zip(axes, shown, strict=True):
+        means = [summary_table[k][measure][0] for k in keys]
+        stds = [summary_table[k][measure][1] for k in keys]
+        ax.bar(range(len(keys)), means, yerr=np.nan_to_num(stds), capsize=3)
+        ax.set_xticks(range(len(keys)), [f"{p}\n{h}" for p, h in keys], fontsize=7, rotation=45)
+        ax.set_title(LABELS[measure])
+    fig.tight_layout()
+    fig.savefig(out / "compare.png", dpi=110)
+    plt.close(fig)
+    return [out / "results.csv", out / "summary.md", out / "compare.png"]

@@ -1,0 +1,295 @@
+"""``skillsim/Guidance-v0``: learn (or compare) guidance for the simulated trainee.
+
+A thin Gymnasium adapter over :class:`skillsim.session.Session`: ``reset`` starts a session,
+``step`` is one guidance sample of the same loop :meth:`Session.run` drives.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from skillsim import scenario as scenario_mod
+from skillsim.config import (
+    MAX_GUIDANCE_DAMPING,
+    MAX_GUIDANCE_STIFFNESS,
+    ConfigError,
+    DeviceConfig,
+    GuidanceConfig,
+    replace,
+)
+from skillsim.session import (
+    GUIDANCE,
+    ForceCommand,
+    ImpedanceCommand,
+    ServoCommand,
+    Session,
+    SessionConfig,
+    SimulationDiverged,
+    Trace,
+    summary,
+)
+from skillsim.trainee import PROFILES
+
+#: samples of recent tip error in the observation (1/3 s)
+HISTORY = 10
+#: bounds of the observation, for the Box (the session stops a run long before them)
+MAX_ERROR_M = 0.2
+MAX_SPEED_M_S = 10.0
+MAX_POSITION_M = 0.5
+#: bound of the impedance action's reference offset, m
+MAX_OFFSET_M = 0.02
+#: reward weights (all >= 0); see the class docstring
+DEFAULT_REWARD = {"tracking": 1.0, "tremor": 1.0, "force": 0.1}
+
+
+class GuidanceEnv(gym.Env):
+    """Guide a synthetic trainee's hand on a Phantom Premium along a target path.
+
+    ## Description
+    The trainee (a hand profile, e.g. the non-dominant ``left``) tracks the scenario's
+    target path through the stylus of a simulated Phantom Premium 1.5 (MuJoCo, physics at
+    990 Hz). Every step is one encoder sample (1/30 s, 33 physics steps); the agent chooses the
+    device's correction for that step. The episode is the same loop as ``skillsim run``.
+
+    ## Action space
+    ``action_mode="force"`` (default): ``Box(-F, F, (3,), float32)``, the Cartesian tip force
+    held for the step, F = the device's ``max_force_n`` (8.5 N); the device also saturates
+    the magnitude |F| at F.
+
+    | index | action | unit | range |
+    |---|---|---|---|
+    | 0-2 | tip force x, y, z | N | [-8.5, 8.5] |
+
+    ``action_mode="impedance"``: ``Box((9,), float32)``, the servo command of the built-in
+    policies, evaluated against the encoder at every physics step:
+    F = K (x_meas + offset - x_enc) - B v_enc.
+
+    | index | action | unit | range |
+    |---|---|---|---|
+    | 0-2 | reference offset from the measured tip | m | [-0.02, 0.02] |
+    | 3-5 | stiffness K (diagonal) | N/m | [0, 3500] |
+    | 6-8 | damping B (diagonal) | N s/m | [0, 100] |
+
+    With ``policy=NAME`` (``force`` mode only) a built-in guidance policy drives the device
+    and the action is added to its force (residual guidance; a zero action is the policy).
+
+    ## Observation space
+    ``Box((39,), float32)``, SI units:
+
+    | index | observation | unit | range |
+    |---|---|---|---|
+    | 0-29 | measured tip - target, last 10 samples, oldest first (x, y, z) | m | [-0.2, 0.2] |
+    | 30-32 | tip velocity from the last two encoder samples | m/s | [-10, 10] |
+    | 33-35 | target point | m | [-0.5, 0.5] |
+    | 36-38 | unit direction of the target's motion (zero when still) | 1 | [-1, 1] |
+
+    Before 10 samples exist the oldest available error is repeated.
+
+    ## Reward
+    r = -(w_tracking e^2 + w_tremor j^2 + w_force |F|^2) with e the tracking error of the
+    measured tip in mm, j the norm of the third difference of the last four measured samples
+    in mm (high-frequency motion: tremor and jitter) and F the mean device force over the
+    step in N. Default weights ``{"tracking": 1.0, "tremor": 1.0, "force": 0.1}``; ``info``
+    holds each term (``reward_tracking``, ``reward_tremor``, ``reward_force``).
+
+    ## Episode end
+    Truncated after ``duration_s`` (default: the scenario's); terminated if the session
+    diverges (``info["diverged"]`` holds the message). The last step's ``info["summary"]``
+    has the figures of ``skillsim run --json``.
+
+    ## Info
+    ``time`` (s), ``index``, ``target`` (3,) m, ``window`` (<= 600, 3) m: the encoder samples
+    so far (the last 600, SkillNet's window), the reward terms.
+
+    ## Arguments
+    ``scenario`` (name or path, default ``"squiggly"``), ``hand`` (a profile name, default
+    ``"left"``), ``hand_overrides`` (HandProfile fields, SI), ``duration_s`` (1 to 3600;
+    default: the scenario's), ``reward_weights``, ``action_mode`` (``"force"`` or
+    ``"impedance"``), ``policy`` (a built-in guidance name or None), ``guidance_config``
+    (a :class:`GuidanceConfig` for it), ``seed`` (also settable in ``reset``).
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
+
+    def __init__(
+        self,
+        scenario: str = "squiggly",
+        hand: str = "left",
+        hand_overrides: Mapping[str, float] | None = None,
+        duration_s: float | None = None,
+        reward_weights: Mapping[str, float] | None = None,
+        action_mode: str = "force",
+        policy: str | None = None,
+        guidance_config: GuidanceConfig | None = None,
+        seed: int = 0,
+    ) -> None:
+        if action_mode not in ("force", "impedance"):
+            raise ConfigError(f"action_mode: expected 'force' or 'impedance', got {action_mode!r}")
+        if policy is not None and action_mode != "force":
+            raise ConfigError("policy: a built-in policy takes a residual force action only")
+        if policy is not None and policy not in GUIDANCE:
+            raise ConfigError(f"policy: expected one of {', '.join(GUIDANCE)}, got {policy!r}")
+        if hand not in PROFILES:
+            raise ConfigError(f"hand: expected one of {', '.join(PROFILES)}, got {hand!r}")
+        weights = {**DEFAULT_REWARD, **dict(reward_weights or {})}
+        unknown = sorted(set(weights) - set(DEFAULT_REWARD))
+        if unknown or any(not np.isfinite(w) or w < 0 for w in weights.values()):
+            raise ConfigError(
+                f"reward_weights: expected non-negative numbers for {sorted(DEFAULT_REWARD)}, "
+                f"got {dict(reward_weights or {})}"
+            )
+        task = scenario_mod.load(scenario)
+        profile = replace(task.hand(PROFILES[hand]), "hand_overrides", **dict(hand_overrides or {}))
+        self.config = SessionConfig(
+            scenario=task,
+            hand_name=hand,
+            hand=profile,
+            guidance=policy or "none",
+            guidance_config=guidance_config or GuidanceConfig(),
+            seed=seed,
+            duration_s=duration_s,
+        )
+        self.weights = weights
+        self.action_mode = action_mode
+        max_force = DeviceConfig().max_force_n
+        if action_mode == "force":
+            self.action_space = spaces.Box(-max_force, max_force, (3,), np.float32)
+        else:
+            low = np.array([-MAX_OFFSET_M] * 3 + [0.0] * 6, np.float32)
+            high = np.array(
+                [MAX_OFFSET_M] * 3 + [MAX_GUIDANCE_STIFFNESS] * 3 + [MAX_GUIDANCE_DAMPING] * 3,
+                np.float32,
+            )
+            self.action_space = spaces.Box(low, high, dtype=np.float32)
+        bounds = np.concatenate(
+            [
+                np.full(3 * HISTORY, MAX_ERROR_M),
+                np.full(3, MAX_SPEED_M_S),
+                np.full(3, MAX_POSITION_M),
+                np.ones(3),
+            ]
+        ).astype(np.float32)
+        self.observation_space = spaces.Box(-bounds, bounds, dtype=np.float32)
+        self.session: Session | None = None
+        self._index = 0
+        self._done = False
+
+    # --- Gymnasium API ----------------------------------------------------------------------
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        if seed is not None:
+            self.config = dataclasses.replace(self.config, seed=int(seed))
+        self.session = Session(self.config)
+        self.session.start()
+        self._index = 0
+        self._done = False
+        self._observation = self.session.observe(0)
+        return self._obs(), self._info()
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        if self.session is None or self._done:
+            raise RuntimeError("call reset() before step() (the episode has ended)")
+        action = np.asarray(action, dtype=float)
+        if action.shape != self.action_space.shape or not np.isfinite(action).all():
+            raise ValueError(
+                f"action: expected {self.action_space.shape} finite numbers, got {action!r}"
+            )
+        session, i = self.session, self._index
+        command = self._command(np.clip(action, self.action_space.low, self.action_space.high))
+        try:
+            session.advance(i, command)
+        except SimulationDiverged as exc:
+            self._done = True
+            info = {**self._info(), "diverged": str(exc), "summary": summary(exc.trace)}
+            return self._obs(), -self._penalty(), True, False, info
+        terms = self._reward_terms(i)
+        reward = -sum(self.weights[k] * v for k, v in terms.items())
+        self._index = i + 1
+        truncated = self._index >= self.config.n_samples
+        if truncated:
+            self._done = True
+            info = {**self._info(), "summary": summary(self.trace())}
+        else:
+            self._observation = session.observe(self._index)
+            info = self._info()
+        info.update({f"reward_{k}": -self.weights[k] * v for k, v in terms.items()})
+        return self._obs(), float(reward), False, truncated, info
+
+    # --- helpers ----------------------------------------------------------------------------
+
+    def trace(self) -> Trace:
+        """The trace of the episode so far (complete samples only)."""
+        if self.session is None:
+            raise RuntimeError("call reset() first")
+        return self.session.finish(self._index)
+
+    def _command(self, action: np.ndarray) -> ServoCommand:
+        """The servo command for this step from the (clipped) action."""
+        session = self.session
+        if self.action_mode == "impedance":
+            measured = self._observation.encoder_history[-1]
+            return ImpedanceCommand(measured + action[:3], action[3:6], action[6:9])
+        if self.config.guidance == "none":
+            return ForceCommand(action)
+        try:
+            base = session.policy.command(self._observation)
+        except FloatingPointError as exc:
+            raise SimulationDiverged(str(exc), session.finish(self._index)) from None
+        if isinstance(base, ForceCommand):
+            return ForceCommand(base.force + action)
+        return dataclasses.replace(base, force=action)
+
+    def _reward_terms(self, i: int) -> dict[str, float]:
+        trace = self.session.trace
+        error_mm = 1e3 * (trace.measured[i] - trace.target[i])
+        recent = 1e3 * trace.measured[max(0, i - 3) : i + 1]
+        jerk = np.diff(recent, 3, axis=0) if len(recent) == 4 else np.zeros((1, 3))
+        return {
+            "tracking": float(error_mm @ error_mm),
+            "tremor": float(np.sum(jerk**2)),
+            "force": float(trace.device_force[i] @ trace.device_force[i]),
+        }
+
+    def _penalty(self) -> float:
+        """Reward of a diverged step: the worst tracking term the episode can see."""
+        return self.weights["tracking"] * (1e3 * MAX_ERROR_M) ** 2
+
+    def _obs(self) -> np.ndarray:
+        return observation_vector(self.session, self._index)
+
+    def _info(self) -> dict[str, Any]:
+        trace, i = self.session.trace, min(self._index, self.config.n_samples - 1)
+        return {
+            "time": float(trace.time[i]),
+            "index": i,
+            "target": trace.target[i].copy(),
+            "window": trace.measured[max(0, i - 599) : i + 1].copy(),
+        }
+
+
+def observation_vector(session: Session, index: int) -> np.ndarray:
+    """The env's observation (39,) float32 at sample ``index`` of a running ``session``
+    (see :class:`GuidanceEnv`); also what a learned policy sees inside ``skillsim run``."""
+    trace = session.trace
+    i = min(index, len(trace.time) - 1)
+    rows = np.clip(np.arange(i - HISTORY + 1, i + 1), 0, None)
+    error = (trace.measured[rows] - trace.target[rows]).ravel()
+    velocity = (trace.measured[i] - trace.measured[max(i - 1, 0)]) / session.config.sim.sample_dt
+    step = session.targets[i + 1] - session.targets[i]
+    norm = float(np.linalg.norm(step))
+    direction = step / norm if norm > 0 else np.zeros(3)
+    observation = np.concatenate([error, velocity, trace.target[i], direction])
+    bounds = np.concatenate(
+        [np.full(3 * HISTORY, MAX_ERROR_M), np.full(3, MAX_SPEED_M_S), np.full(3, MAX_POSITION_M)]
+    )
+    observation[:-3] = np.clip(observation[:-3], -bounds, bounds)
+    return observation.astype(np.float32)

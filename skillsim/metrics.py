@@ -60,25 +60,32 @@ def approximate_entropy(x: np.ndarray, m: int = 2, r_factor: float = 0.2) -> flo
     """Approximate entropy (Pincus 1991) of a 1-D series ``x`` (N,).
 
     Embedding dimension ``m``, tolerance r = ``r_factor`` * std(x), Chebyshev distance,
-    self-matches counted (the original definition). Lower is more regular.
+    self-matches counted (the original definition). Lower is more regular. Two templates of
+    length k match when every pair of their samples is within r, so the match matrices of
+    orders m and m + 1 are ANDs of shifted copies of one |x_i - x_j| <= r matrix, built in
+    row blocks (memory O(512 N)).
     """
     x = np.asarray(x, dtype=float)
     n = x.size
     if n <= m + 1:
         raise ValueError(f"approximate entropy needs more than {m + 1} samples, got {n}")
     r = r_factor * np.std(x)
-
-    def phi(order: int) -> float:
-        windows = np.lib.stride_tricks.sliding_window_view(x, order)
-        count = windows.shape[0]
-        matches = np.zeros(count)
-        for start in range(0, count, 512):  # blocks keep memory at O(512 N)
-            block = windows[start : start + 512]
-            distance = np.max(np.abs(block[:, None, :] - windows[None, :, :]), axis=2)
-            matches[start : start + 512] = np.sum(distance <= r, axis=1)
-        return float(np.mean(np.log(matches / count)))
-
-    return phi(m) - phi(m + 1)
+    counts = {order: np.zeros(n - order + 1) for order in (m, m + 1)}
+    block = 512
+    for start in range(0, n - m + 1, block):
+        rows = x[start : start + block + m]
+        close = np.abs(rows[:, None] - x[None, :]) <= r  # (rows, N)
+        for order, count in counts.items():
+            templates = n - order + 1
+            size = min(block, templates - start)
+            if size <= 0:
+                continue
+            match = close[:size, :templates].copy()
+            for k in range(1, order):
+                match &= close[k : k + size, k : k + templates]
+            count[start : start + size] = match.sum(axis=1)
+    phi = {order: float(np.mean(np.log(c / len(c)))) for order, c in counts.items()}
+    return phi[m] - phi[m + 1]
 
 
 def apen_3d(x: np.ndarray, m: int = 2, r_factor: float = 0.2) -> float:
@@ -189,13 +196,18 @@ def lowpass_at_deviation(
     return lowpass(x, rate_hz, high), float(high)
 
 
-def path_distance(x: np.ndarray, path: np.ndarray, chunk: int = 256) -> np.ndarray:
+def path_distance(x: np.ndarray, path: np.ndarray, chunk: int = 512) -> np.ndarray:
     """Distance (N,) from each point of ``x`` (N, 3) to the nearest vertex of the densely
-    sampled path ``path`` (M, 3); same unit. Chunked to keep memory at O(chunk M)."""
-    x, path = np.asarray(x, dtype=float), np.asarray(path, dtype=float)
+    sampled path ``path`` (M, 3); same unit. Squared distances by |a|^2 + |b|^2 - 2 a.b
+    (one matrix product per chunk of ``chunk`` points), coordinates centred on the path."""
+    path = np.asarray(path, dtype=float)
+    centre = path.mean(axis=0)
+    path = path - centre
+    x = np.asarray(x, dtype=float) - centre
+    path_norms = np.sum(path**2, axis=1)
     out = np.empty(len(x))
     for start in range(0, len(x), chunk):
         block = x[start : start + chunk]
-        squared = np.sum((block[:, None, :] - path[None, :, :]) ** 2, axis=2)
-        out[start : start + chunk] = np.sqrt(squared.min(axis=1))
+        squared = np.sum(block**2, axis=1)[:, None] + path_norms[None, :] - 2 * block @ path.T
+        out[start : start + chunk] = np.sqrt(np.maximum(squared.min(axis=1), 0.0))
     return out

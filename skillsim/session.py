@@ -47,6 +47,8 @@ MAX_TRACKING_ERROR_M = 0.15
 #: loop counts as unstable (a stable guidance injects millijoules)
 MAX_INJECTED_ENERGY_J = 0.25
 ENERGY_WINDOW_S = 1.0
+#: ApEn of a shorter trace is not reported (None)
+MIN_APEN_SAMPLES = 30
 #: vertices of the densely sampled path for ``path_rmse_mm`` (0.1 mm apart on a 0.4 m path)
 PATH_POINTS = 4000
 
@@ -311,7 +313,7 @@ def summary(trace: Trace) -> dict[str, Any]:
         * float(np.sqrt(np.mean(metrics.path_distance(trace.measured, path) ** 2))),
         "tremor_energy": 1e3 * metrics.tremor_energy(trace.measured, trace.rate_hz),
         "noise_energy": 1e3 * metrics.noise_energy(trace.measured, trace.rate_hz),
-        "apen": metrics.apen_3d(trace.measured),
+        "apen": metrics.apen_3d(trace.measured) if len(trace.time) > MIN_APEN_SAMPLES else None,
         "mean_force_n": float(force.mean()) if force.size else 0.0,
         "peak_force_n": trace.peak_force_n,
         "guided_fraction": float(guided.mean()) if guided.size else 0.0,

@@ -1,11 +1,16 @@
 """Gymnasium adapters over :mod:`skillsim.session`; ``import skillsim`` registers them.
 
-``skillsim/Guidance-v0``: :class:`skillsim.envs.guidance_env.GuidanceEnv`.
+``skillsim/Guidance-v0``: :class:`skillsim.envs.guidance_env.GuidanceEnv`. A Stable-Baselines3
+model file (``.zip``) trained on it is a guidance policy (:mod:`skillsim.envs.learned`).
 :class:`skillsim.envs.recording.RecordEpisode` writes any episode to a Rerun ``.rrd``.
 """
 
 import gymnasium
 
+from skillsim import session
+from skillsim.envs.learned import policy_file
+
 ENV_IDS = ("skillsim/Guidance-v0",)
 
 gymnasium.register(id=ENV_IDS[0], entry_point="skillsim.envs.guidance_env:GuidanceEnv")
+session.POLICY_FILES[".zip"] = policy_file

@@ -7,6 +7,7 @@ A thin Gymnasium adapter over :class:`skillsim.session.Session`: ``reset`` start
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
@@ -44,6 +45,15 @@ MAX_SPEED_M_S = 10.0
 MAX_POSITION_M = 0.5
 #: bound of the impedance action's reference offset, m
 MAX_OFFSET_M = 0.02
+#: the observation Box's bounds (see the class docstring)
+OBSERVATION_BOUNDS = np.concatenate(
+    [
+        np.full(3 * HISTORY, MAX_ERROR_M),
+        np.full(3, MAX_SPEED_M_S),
+        np.full(3, MAX_POSITION_M),
+        np.ones(3),
+    ]
+).astype(np.float32)
 #: reward weights (all >= 0); see the class docstring
 DEFAULT_REWARD = {"tracking": 1.0, "tremor": 1.0, "force": 0.1}
 
@@ -167,15 +177,7 @@ class GuidanceEnv(gym.Env):
                 np.float32,
             )
             self.action_space = spaces.Box(low, high, dtype=np.float32)
-        bounds = np.concatenate(
-            [
-                np.full(3 * HISTORY, MAX_ERROR_M),
-                np.full(3, MAX_SPEED_M_S),
-                np.full(3, MAX_POSITION_M),
-                np.ones(3),
-            ]
-        ).astype(np.float32)
-        self.observation_space = spaces.Box(-bounds, bounds, dtype=np.float32)
+        self.observation_space = spaces.Box(-OBSERVATION_BOUNDS, OBSERVATION_BOUNDS)
         self.session: Session | None = None
         self._index = 0
         self._done = False
@@ -251,11 +253,13 @@ class GuidanceEnv(gym.Env):
     def _reward_terms(self, i: int) -> dict[str, float]:
         trace = self.session.trace
         error_mm = 1e3 * (trace.measured[i] - trace.target[i])
-        recent = 1e3 * trace.measured[max(0, i - 3) : i + 1]
-        jerk = np.diff(recent, 3, axis=0) if len(recent) == 4 else np.zeros((1, 3))
+        jerk_mm = np.zeros(3)
+        if i >= 3:
+            x = trace.measured
+            jerk_mm = 1e3 * (x[i] - 3 * x[i - 1] + 3 * x[i - 2] - x[i - 3])
         return {
             "tracking": float(error_mm @ error_mm),
-            "tremor": float(np.sum(jerk**2)),
+            "tremor": float(jerk_mm @ jerk_mm),
             "force": float(trace.device_force[i] @ trace.device_force[i]),
         }
 
@@ -281,15 +285,19 @@ def observation_vector(session: Session, index: int) -> np.ndarray:
     (see :class:`GuidanceEnv`); also what a learned policy sees inside ``skillsim run``."""
     trace = session.trace
     i = min(index, len(trace.time) - 1)
-    rows = np.clip(np.arange(i - HISTORY + 1, i + 1), 0, None)
-    error = (trace.measured[rows] - trace.target[rows]).ravel()
-    velocity = (trace.measured[i] - trace.measured[max(i - 1, 0)]) / session.config.sim.sample_dt
+    out = np.empty(OBSERVATION_BOUNDS.size)
+    errors = out[: 3 * HISTORY].reshape(HISTORY, 3)
+    first = i - HISTORY + 1
+    if first >= 0:
+        np.subtract(trace.measured[first : i + 1], trace.target[first : i + 1], out=errors)
+    else:  # repeat the oldest error until HISTORY samples exist
+        rows = np.maximum(np.arange(first, i + 1), 0)
+        np.subtract(trace.measured[rows], trace.target[rows], out=errors)
+    previous = trace.measured[i - 1] if i > 0 else trace.measured[i]
+    out[30:33] = (trace.measured[i] - previous) / session.config.sim.sample_dt
+    out[33:36] = trace.target[i]
     step = session.targets[i + 1] - session.targets[i]
-    norm = float(np.linalg.norm(step))
-    direction = step / norm if norm > 0 else np.zeros(3)
-    observation = np.concatenate([error, velocity, trace.target[i], direction])
-    bounds = np.concatenate(
-        [np.full(3 * HISTORY, MAX_ERROR_M), np.full(3, MAX_SPEED_M_S), np.full(3, MAX_POSITION_M)]
-    )
-    observation[:-3] = np.clip(observation[:-3], -bounds, bounds)
-    return observation.astype(np.float32)
+    norm = math.sqrt(float(step @ step))
+    out[36:39] = step / norm if norm > 0 else 0.0
+    np.clip(out, -OBSERVATION_BOUNDS, OBSERVATION_BOUNDS, out=out)
+    return out.astype(np.float32)

@@ -1,0 +1,127 @@
+"""skillsim/Guidance-v0: Gymnasium's own checker, vector envs, determinism, the adapter
+matches the session's own loop, recordings."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from rerun.chunk import RrdReader
+
+import skillsim  # noqa: F401  (registers the env)
+from skillsim.config import ConfigError
+from skillsim.envs import ENV_IDS
+from skillsim.envs.recording import RecordEpisode
+from skillsim.session import Session, summary
+from tests.conftest import session_config
+
+
+def rollout(env, action, seed=0):
+    obs, info = env.reset(seed=seed)
+    observations, rewards = [obs], []
+    while True:
+        obs, reward, terminated, truncated, info = env.step(action)
+        observations.append(obs)
+        rewards.append(reward)
+        if terminated or truncated:
+            return np.array(observations), np.array(rewards), info
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+@pytest.mark.parametrize("mode", ["force", "impedance"])
+def test_gymnasium_checker_passes(env_id, mode):
+    env = gym.make(env_id, duration_s=2.0, action_mode=mode)
+    check_env(env.unwrapped, skip_render_check=True)
+
+
+def test_zero_action_episode_is_the_unguided_session():
+    env = gym.make("skillsim/Guidance-v0", hand="left", duration_s=3.0)
+    _, rewards, info = rollout(env, np.zeros(3), seed=4)
+    trace = Session(session_config(hand="left", seed=4, duration=3.0)).run()
+    np.testing.assert_array_equal(env.unwrapped.trace().measured, trace.measured)
+    assert len(rewards) == 90
+    assert info["summary"]["tracking_rmse_mm"] == pytest.approx(summary(trace)["tracking_rmse_mm"])
+    assert set(info) >= {"window", "target", "reward_tracking", "reward_tremor", "reward_force"}
+    # the reward is the sum of its documented terms
+    terms = info["reward_tracking"] + info["reward_tremor"] + info["reward_force"]
+    assert rewards[-1] == pytest.approx(terms)
+
+
+def test_same_seed_same_episode_and_a_force_acts():
+    env = gym.make("skillsim/Guidance-v0", duration_s=2.0)
+    a, ra, _ = rollout(env, np.array([0.0, 0.0, 1.0]), seed=7)
+    b, rb, _ = rollout(env, np.array([0.0, 0.0, 1.0]), seed=7)
+    np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(ra, rb)
+    c, _, _ = rollout(env, np.zeros(3), seed=7)
+    assert not np.array_equal(a[-1], c[-1])  # 1 N upward moves the hand
+    assert env.observation_space.contains(a[-1])
+
+
+def test_impedance_action_is_the_built_in_servo_law():
+    env = gym.make("skillsim/Guidance-v0", duration_s=2.0, action_mode="impedance")
+    action = np.array([0, 0, 0, 300, 300, 300, 5, 5, 5], dtype=np.float32)
+    _, _, info = rollout(env, action, seed=1)
+    assert 0 < info["summary"]["mean_force_n"] < 8.5
+
+
+def test_residual_over_a_built_in_policy():
+    env = gym.make("skillsim/Guidance-v0", hand="left", duration_s=4.0, policy="skill")
+    _, _, info = rollout(env, np.zeros(3), seed=2)
+    trace = Session(session_config(hand="left", seed=2, duration=4.0, guidance="skill")).run()
+    np.testing.assert_allclose(env.unwrapped.trace().measured, trace.measured, atol=1e-12)
+    assert info["summary"]["mean_eps"] is not None
+
+
+@pytest.mark.parametrize("mode", ["sync", "async"])
+def test_vector_envs(mode):
+    envs = gym.make_vec("skillsim/Guidance-v0", num_envs=2, vectorization_mode=mode, duration_s=1.0)
+    obs, _ = envs.reset(seed=[3, 3])
+    np.testing.assert_array_equal(obs[0], obs[1])
+    for _ in range(5):
+        obs, rewards, *_ = envs.step(np.zeros((2, 3), dtype=np.float32))
+    np.testing.assert_array_equal(obs[0], obs[1])
+    assert rewards.shape == (2,)
+    envs.close()
+
+
+def test_divergence_terminates_the_episode():
+    env = gym.make("skillsim/Guidance-v0", duration_s=5.0)
+    _, _, info = rollout(env, np.array([8.5, 8.5, 8.5], dtype=np.float32))
+    assert "simulation diverged" in info["diverged"]
+    assert np.isfinite(info["summary"]["tracking_rmse_mm"])
+
+
+def test_recording_wrapper_writes_an_rrd(tmp_path):
+    path = tmp_path / "episode.rrd"
+    env = RecordEpisode(gym.make("skillsim/Guidance-v0", duration_s=1.0), path)
+    rollout(env, np.zeros(3))
+    rollout(env, np.zeros(3))
+    assert env.written == [path, tmp_path / "episode-2.rrd"]
+    assert "world/stylus/measured" in str(RrdReader(str(path)).store().summary())
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"action_mode": "torque"}, "action_mode"),
+        ({"policy": "nobody"}, "policy"),
+        ({"policy": "skill", "action_mode": "impedance"}, "residual force"),
+        ({"reward_weights": {"speed": 1.0}}, "reward_weights"),
+        ({"hand": "third"}, "hand"),
+        ({"hand_overrides": {"tremor_amp_m": -1.0}}, "tremor_amp_m"),
+    ],
+)
+def test_bad_env_arguments_are_clear_errors(kwargs, message):
+    with pytest.raises(ConfigError, match=message):
+        gym.make("skillsim/Guidance-v0", **kwargs)
+
+
+def test_bad_actions_are_clear_errors():
+    env = gym.make("skillsim/Guidance-v0", duration_s=1.0)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action"):
+        env.step(np.array([np.nan, 0.0, 0.0]))
+    with pytest.raises(ValueError, match="action"):
+        env.step(np.zeros(4))

@@ -1,0 +1,142 @@
+"""Every guidance policy in the closed loop; the classic baselines do what they are for;
+user policies load; `skillsim compare` writes its files."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from skillsim import session as session_mod
+from skillsim.config import ConfigError, GuidanceConfig
+from skillsim.guidance import bandpass_coefficients
+from skillsim.session import GuidancePolicy, Session, policy_factory, summary
+from tests.conftest import session_config
+from tests.test_cli import run_cli
+
+
+def push_up(observation):
+    """A user's policy function: 0.5 N upward."""
+    return np.array([0.0, 0.0, 0.5])
+
+
+class PushDown(GuidancePolicy):
+    """A user's policy class: 0.5 N downward."""
+
+    def __init__(self, config):
+        self.config = config
+
+    def command(self, observation):
+        return session_mod.ForceCommand(np.array([0.0, 0.0, -0.5]))
+
+
+@pytest.mark.parametrize("name", sorted(session_mod.GUIDANCE))
+def test_every_policy_runs_within_the_device_limits_and_repeats(name):
+    config = session_config(hand="left", seed=1, duration=3.0, guidance=name)
+    a, b = Session(config).run(), Session(config).run()
+    np.testing.assert_array_equal(a.measured, b.measured)
+    assert a.peak_force_n <= 8.5 + 1e-9
+    assert np.isfinite(a.device_force).all()
+
+
+def paired(policy: str, seeds=(2, 3), duration=30.0, **guidance) -> list[tuple[dict, dict]]:
+    out = []
+    for seed in seeds:
+        base = summary(Session(session_config(hand="left", seed=seed, duration=duration)).run())
+        config = session_config(
+            hand="left", seed=seed, duration=duration, guidance=policy,
+            guidance_config=GuidanceConfig(**guidance),
+        )  # fmt: skip
+        out.append((base, summary(Session(config).run())))
+    return out
+
+
+def test_canceller_reduces_tremor():
+    for base, guided in paired("canceller"):
+        assert guided["tremor_energy"] < 0.95 * base["tremor_energy"]
+
+
+def test_fixture_pulls_toward_the_path():
+    for base, guided in paired("fixture"):
+        assert guided["path_rmse_mm"] < 0.85 * base["path_rmse_mm"]
+
+
+def test_random_guidance_is_not_free():
+    for base, guided in paired("random", duration=10.0):
+        assert guided["tracking_rmse_mm"] > 1.5 * base["tracking_rmse_mm"]
+
+
+def test_bandpass_passes_its_band_only():
+    dt = 1 / 990
+    b0, b1, b2, a1, a2 = bandpass_coefficients(6.0, 12.0, dt)
+
+    def gain(f):
+        z = np.exp(-1j * 2 * np.pi * f * dt)
+        return abs((b0 + b1 * z + b2 * z**2) / (1 + a1 * z + a2 * z**2))
+
+    assert gain(np.sqrt(72.0)) == pytest.approx(1.0, abs=1e-6)
+    assert gain(6.0) == pytest.approx(gain(12.0), rel=1e-3) and 0.6 < gain(6.0) < 0.8
+    assert gain(1.0) < 0.2
+
+
+def test_user_policies_load_from_module_attr():
+    for name, sign in (("tests.test_policies:push_up", 1), ("tests.test_policies:PushDown", -1)):
+        config = session_config(duration=2.0, guidance=name)
+        trace = Session(config).run()
+        assert np.sign(trace.device_force[:, 2].mean()) == sign
+    with pytest.raises(ConfigError, match="cannot load"):
+        policy_factory("tests.no_such_module:thing")
+    with pytest.raises(ConfigError, match="expected one of"):
+        policy_factory("nonsense")
+    with pytest.raises(ConfigError, match="policy file not found"):
+        policy_factory("missing.zip")
+
+
+def test_compare_writes_paired_results(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    code, printed, _ = run_cli(
+        ["compare", "--policies", "none,fixture", "--hands", "left", "--seeds", "2",
+         "--duration", "21", "--workers", "1", "--out", str(out)],
+        capsys,
+    )  # fmt: skip
+    assert code == 0 and "path RMSE" in printed
+    assert {p.name for p in out.iterdir()} == {"results.csv", "summary.md", "compare.png"}
+    rows = list(csv.DictReader((out / "results.csv").open()))
+    assert [(r["policy"], r["seed"]) for r in rows] == [
+        ("none", "0"), ("none", "1"), ("fixture", "0"), ("fixture", "1")
+    ]  # fmt: skip
+    for seed in ("0", "1"):  # paired: the fixture lowers the path error on the same seed
+        none, fixture = (next(r for r in rows if r["seed"] == seed and r["policy"] == p)
+                         for p in ("none", "fixture"))  # fmt: skip
+        assert float(fixture["path_rmse_mm"]) < float(none["path_rmse_mm"])
+        assert 0 <= float(fixture["expert_prob"]) <= 1
+    assert "| fixture | left | 2 | 0 |" in (out / "summary.md").read_text()
+
+
+def test_compare_rejects_unknown_policies_before_running(capsys):
+    code, _, err = run_cli(["compare", "--policies", "none,bogus", "--seeds", "1"], capsys)
+    assert code == 2 and "bogus" in err and len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.slow
+def test_a_trained_ppo_agent_runs_through_compare(tmp_path, capsys):
+    sb3 = pytest.importorskip("stable_baselines3")
+    import gymnasium as gym
+
+    env = gym.make("skillsim/Guidance-v0", hand="left", duration_s=5.0)
+    model = sb3.PPO("MlpPolicy", env, n_steps=256, batch_size=64, seed=0, verbose=0)
+    model.learn(total_timesteps=2048)
+    path = tmp_path / "agent.zip"
+    model.save(path)
+    out = tmp_path / "cmp"
+    code, _, _ = run_cli(
+        ["compare", "--policies", f"none,{path}", "--hands", "left", "--seeds", "1",
+         "--duration", "5", "--workers", "1", "--out", str(out)],
+        capsys,
+    )  # fmt: skip
+    assert code == 0
+    rows = list(csv.DictReader((out / "results.csv").open()))
+    assert rows[1]["policy"] == str(path) and rows[1]["diverged"] == ""
+    json.dumps(rows)  # plain data

@@ -316,3 +316,16 @@ def test_run_guided_recording_holds_the_guidance(tmp_path, capsys):
     stored = str(RrdReader(str(rrd)).store().summary())
     for entity in ("world/guidance/enhanced", "world/guidance/reference", "plots/eps"):
         assert entity in stored
+
+
+def test_run_takes_a_users_policy(tmp_path, capsys):
+    path = tmp_path / "run.json"
+    code, _, _ = run_cli(
+        ["run", "--duration", "2", "--guidance", "tests.test_policies:push_up",
+         "--json", str(path)],
+        capsys,
+    )  # fmt: skip
+    assert code == 0
+    data = json.loads(path.read_text())
+    assert data["guidance"] == "tests.test_policies:push_up"
+    assert data["mean_force_n"] == pytest.approx(0.5, abs=1e-9)

@@ -413,8 +413,8 @@ class GuidanceConfig:
     the tremor band a spring lowers the impedance the tremor meets; see
     ``skillsim.guidance``).
     ``damping_ns_m``: damping of the ``skill`` policy relative to the voluntary velocity
-    (the encoder velocity low-passed at ``voluntary_cutoff_hz``), and of the ``damping``
-    (viscous field) policy, N s/m.
+    (the encoder velocity low-passed at ``voluntary_cutoff_hz``), of the ``damping``
+    (viscous field) policy and of the ``canceller`` (on the tremor-band velocity), N s/m.
     ``predictor``: Ĉ[t+1] = 2 C[t] - C[t-1] ("extrapolate", Eq. 6) or the median of the last
     ``median_k`` points of C ("median").
     ``mentor``: a name from ``skillsim.mentors`` or the path of a CSV/NPY window.

@@ -21,12 +21,25 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import torch
 
-from skillsim import mentors
+from skillsim import mentors, scenario
 from skillsim.config import PaperTransferConfig, SkillTransferConfig
 from skillsim.guidance import load_skillnet
-from skillsim.session import Session
+from skillsim.session import Session, SessionConfig
+from skillsim.trainee import PROFILES
 from skillsim.transfer import SkillTransfer
-from tests.conftest import session_config
+
+
+def left_squiggly(duration_s: float | None = None, guidance: str = "none") -> SessionConfig:
+    """The benchmark's run: left hand on squiggly, seed 1."""
+    task = scenario.load("squiggly")
+    return SessionConfig(
+        scenario=task,
+        hand_name="left",
+        hand=task.hand(PROFILES["left"]),
+        seed=1,
+        duration_s=duration_s,
+        guidance=guidance,
+    )
 
 
 def call_ms(engine: SkillTransfer, window, repeats: int) -> float:
@@ -54,7 +67,7 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
     model, mentor = load_skillnet(), mentors.load("squiggly-expert")
-    window = Session(session_config(hand="left", seed=1, duration=40.0)).run().measured[600:1200]
+    window = Session(left_squiggly(40.0)).run().measured[600:1200]
     rows = [
         (
             "paper transfer: one iteration (forward + backward)",
@@ -83,10 +96,7 @@ def main() -> None:
     factors = {}
     for policy in ("none", "skill", "paper"):
         walls = [
-            Session(session_config(hand="left", seed=1, duration=None, guidance=policy))
-            .run()
-            .wall_seconds
-            for _ in range(args.repeats)
+            Session(left_squiggly(guidance=policy)).run().wall_seconds for _ in range(args.repeats)
         ]
         factors[policy] = 60.0 / statistics.median(walls)
         rows.append((f"real-time factor, 60 s squiggly, guidance {policy}", factors[policy], "x"))

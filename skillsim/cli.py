@@ -125,7 +125,7 @@ def _print_summary(figures: dict[str, Any]) -> None:
         ("tracking RMSE", f"{figures['tracking_rmse_mm']:.3f} mm"),
         ("tremor energy (8-12 Hz RMS)", f"{figures['tremor_energy']:.4f} mm"),
         ("noise energy (>=13 Hz RMS)", f"{figures['noise_energy']:.4f} mm"),
-        ("approximate entropy", f"{figures['apen']:.3f}"),
+        ("approximate entropy", "n/a" if figures["apen"] is None else f"{figures['apen']:.3f}"),
         ("mean device force", f"{figures['mean_force_n']:.3f} N"),
         ("peak device force", f"{figures['peak_force_n']:.3f} N"),
         *(
@@ -215,8 +215,12 @@ def cli() -> None:
     "skillsim/Guidance-v0 (extra 'rl').",
 )
 @mentor_option
-@click.option("--stiffness", type=float, help="The paper policy's K, N/m (all axes) [100].")
-@click.option("--damping", type=float, help="Damping of skill / damping policies, N s/m [40].")
+@click.option(
+    "--stiffness", type=float, help="K of the paper and fixture springs, N/m (all axes) [100]."
+)
+@click.option(
+    "--damping", type=float, help="B of the skill, damping and canceller policies, N s/m [40]."
+)
 @weights_option
 @click.option(
     "--duration",
@@ -705,7 +709,8 @@ def reproduce(out: Path, weights: Path | None, **sizes: int) -> None:
 
     _output_folder(out)
     model, _ = _load_weights(weights)
-    results = report.reproduce(model, report.ReproduceConfig(**sizes), progress=stderr.print)
+    config = report.ReproduceConfig(**sizes, weights=str(weights or ""))
+    results = report.reproduce(model, config, progress=stderr.print)
     written = _write_folder(out, lambda folder: report.write(results, folder))
     stdout.print(report.markdown(results))
     stderr.print(f"written: {', '.join(p.name for p in written)} in {out}")

@@ -71,6 +71,12 @@ class CompareConfig:
             raise ConfigError("policies: expected at least one policy name")
         for policy in self.policies:
             policy_factory(policy)  # an unknown or unloadable policy fails before any run
+        if not self.hands:
+            raise ConfigError("hands: expected at least one hand")
+        for key in ("policies", "hands"):
+            values = getattr(self, key)
+            if len(set(values)) != len(values):
+                raise ConfigError(f"{key}: {', '.join(values)} names one twice")
         for hand in self.hands:
             if hand not in PROFILES:
                 raise ConfigError(f"hands: expected names from {', '.join(PROFILES)}, got {hand!r}")
@@ -78,8 +84,9 @@ class CompareConfig:
 
 
 @functools.cache
-def _shipped_skillnet():
-    return load_skillnet()
+def _skillnet(weights: str):
+    """SkillNet from ``weights`` ("" = the shipped weights), loaded once per process."""
+    return load_skillnet(weights or None)
 
 
 def trial(
@@ -112,7 +119,8 @@ def trial(
     figures["expert_prob"] = None
     if len(trace.time) >= WINDOW:
         windows = sliding_windows(trace.measured, WINDOW, WINDOW)
-        figures["expert_prob"] = float(expert_probability(_shipped_skillnet(), windows).mean())
+        model = _skillnet(guidance.weights)
+        figures["expert_prob"] = float(expert_probability(model, windows).mean())
     return {
         "policy": policy,
         "hand": hand,
@@ -137,19 +145,31 @@ def run(
         for hand in config.hands
         for s in range(config.seeds)
     ]
-    rows: list[dict[str, Any]] = []
-    if config.workers > 1:
-        with ProcessPoolExecutor(config.workers) as pool:
-            for row in pool.map(_trial_job, jobs):
-                rows.append(row)
+    return map_jobs(_trial_job, jobs, config.workers, progress)
+
+
+def map_jobs(
+    function: Callable[[Any], Any],
+    jobs: list,
+    workers: int,
+    progress: Callable[[int, int], None] | None = None,
+) -> list:
+    """``function`` of every job, in order, in ``workers`` processes (in this one if 1);
+    ``progress(done, total)`` after each."""
+    results: list = []
+    if workers > 1:
+        with ProcessPoolExecutor(workers) as pool:
+            outputs = pool.map(function, jobs)
+            for output in outputs:
+                results.append(output)
                 if progress is not None:
-                    progress(len(rows), len(jobs))
-    else:
-        for job in jobs:
-            rows.append(_trial_job(job))
-            if progress is not None:
-                progress(len(rows), len(jobs))
-    return rows
+                    progress(len(results), len(jobs))
+        return results
+    for job in jobs:
+        results.append(function(job))
+        if progress is not None:
+            progress(len(results), len(jobs))
+    return results
 
 
 def table(rows: list[dict[str, Any]]) -> dict[tuple[str, str], dict[str, Any]]:

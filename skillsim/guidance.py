@@ -47,7 +47,7 @@ from pathlib import Path
 
 import numpy as np
 
-from skillsim import mentors, session
+from skillsim import mentors, metrics, session
 from skillsim.config import GuidanceConfig
 from skillsim.session import (
     ForceCommand,
@@ -111,7 +111,7 @@ class _TransferPolicy(GuidancePolicy):
         if len(recent) < self.window:  # mirror the motion so far back in time
             recent = np.pad(recent, ((self.window - len(recent), 0), (0, 0)), mode="symmetric")
         result = self.transfer(recent)
-        deviation = float(np.max(np.linalg.norm(result.enhanced - recent, axis=1)))
+        deviation, _ = metrics.deviation(result.enhanced, recent)
         return result.enhanced, 1.0 - result.expert_before, deviation
 
 
@@ -201,8 +201,9 @@ class SkillGuidance(_TransferPolicy):
         if power * self.sim_dt > self.tank:
             speed2 = float(velocity @ velocity)
             allowed = self.tank / self.sim_dt
-            force = force - (power - allowed) / speed2 * velocity  # speed2 > 0 since power > 0
-            power = allowed
+            if speed2 > 1e-300:  # power > 0 means speed2 > 0 unless it underflowed
+                force = force - (power - allowed) / speed2 * velocity
+                power = allowed
         self.tank = min(self.config.energy_tank_j, max(0.0, self.tank - power * self.sim_dt))
         return force
 

@@ -24,7 +24,7 @@ SETTLE_S = 10.0
 WINDOW = 600
 RATE_HZ = 30.0
 
-_CACHE: dict[str, np.ndarray] = {}
+_CACHE: dict[tuple[str, int], np.ndarray] = {}
 
 
 def names() -> list[str]:
@@ -42,10 +42,11 @@ def simulate(task: str, hand: str, seed: int = MENTOR_SEED, window: int = WINDOW
 def load(name_or_path: str, window: int = WINDOW) -> np.ndarray:
     """The mentor window (``window``, 3) m named ``name_or_path`` (library name or file)."""
     if name_or_path in names():
-        if name_or_path not in _CACHE:
+        key = (name_or_path, window)
+        if key not in _CACHE:
             task, hand = name_or_path.rsplit("-", 1)
-            _CACHE[name_or_path] = simulate(task, hand, window=window)
-        return _CACHE[name_or_path].copy()
+            _CACHE[key] = simulate(task, hand, window=window)
+        return _CACHE[key].copy()
     path = Path(name_or_path)
     if path.suffix.lower() not in (".csv", ".npy"):
         raise ConfigError(

@@ -23,7 +23,6 @@ import dataclasses
 import itertools
 import json
 import os
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -52,6 +51,7 @@ class ReproduceConfig:
     seeds: int = 10  # closed-loop seeds
     workers: int = 2
     seed: int = 0
+    weights: str = ""  # the SkillNet checkpoint of the closed-loop policies ("" = shipped)
 
 
 def novice_task_windows(count: int, seed: int) -> list[tuple[str, np.ndarray]]:
@@ -218,17 +218,21 @@ def _verdict(holds: bool, tie: bool) -> str:
     return "holds" if holds else ("tie" if tie else "does not hold")
 
 
-def closed_loop_policies() -> dict[str, tuple[str, GuidanceConfig]]:
-    """Label -> (policy, config) of the closed-loop comparison."""
-    policies = {"none": ("none", GuidanceConfig())}
+def closed_loop_policies(weights: str = "") -> dict[str, tuple[str, GuidanceConfig]]:
+    """Label -> (policy, config) of the closed-loop comparison, SkillNet from ``weights``."""
+    base = GuidanceConfig(weights=weights)
+    policies = {"none": ("none", base)}
     for k in PAPER_GAINS_N_M:
-        policies[f"paper K={k:g}"] = ("paper", GuidanceConfig(stiffness_n_m=(k, k, k)))
-    policies["skill"] = ("skill", GuidanceConfig())
+        policies[f"paper K={k:g}"] = ("paper", dataclasses.replace(base, stiffness_n_m=(k,) * 3))
+    policies["skill"] = ("skill", base)
     policies[f"skill K_s={SKILL_SPRING_N_M:g}"] = (
         "skill",
-        GuidanceConfig(skill_stiffness_n_m=(SKILL_SPRING_N_M,) * 3),
+        dataclasses.replace(base, skill_stiffness_n_m=(SKILL_SPRING_N_M,) * 3),
     )
-    policies[f"viscous B={VISCOUS_NS_M:g}"] = ("damping", GuidanceConfig(damping_ns_m=VISCOUS_NS_M))
+    policies[f"viscous B={VISCOUS_NS_M:g}"] = (
+        "damping",
+        dataclasses.replace(base, damping_ns_m=VISCOUS_NS_M),
+    )
     return policies
 
 
@@ -243,17 +247,13 @@ def closed_loop_experiment(config: ReproduceConfig) -> dict[str, Any]:
     relative to the unguided run of the same seed, over the runs that did not diverge."""
     jobs = [
         (label, policy, guidance, config.seed + s)
-        for label, (policy, guidance) in closed_loop_policies().items()
+        for label, (policy, guidance) in closed_loop_policies(config.weights).items()
         for s in range(config.seeds)
     ]
-    if config.workers > 1:
-        with ProcessPoolExecutor(config.workers) as pool:
-            runs = list(pool.map(closed_loop_run, jobs))
-    else:
-        runs = [closed_loop_run(j) for j in jobs]
+    runs = compare.map_jobs(closed_loop_run, jobs, config.workers)
     base = {r["seed"]: r for r in runs if r["label"] == "none"}
     table = {}
-    for label in closed_loop_policies():
+    for label in closed_loop_policies(config.weights):
         mine = [r for r in runs if r["label"] == label]
         ok = [r for r in mine if r["diverged"] is None]
 

@@ -162,9 +162,13 @@ class FunctionPolicy(GuidancePolicy):
         self.name = name
 
     def command(self, observation: Observation) -> ServoCommand:
-        force = np.asarray(self.function(observation), dtype=float)
-        if force.shape != (3,):
-            raise FloatingPointError(f"{self.name} returned {force!r}, not a (3,) force in N")
+        returned = self.function(observation)
+        try:
+            force = np.asarray(returned, dtype=float)
+        except (TypeError, ValueError):
+            force = None
+        if force is None or force.shape != (3,):
+            raise ConfigError(f"guidance {self.name}: returned {returned!r}, not 3 forces in N")
         return ForceCommand(force)
 
 
@@ -186,10 +190,19 @@ def policy_factory(name: str) -> Callable[[GuidanceConfig], GuidancePolicy]:
         module_name, _, attr = name.partition(":")
         try:
             target = getattr(importlib.import_module(module_name), attr)
-        except (ImportError, AttributeError) as exc:
+        except (ImportError, AttributeError, ValueError) as exc:
             raise ConfigError(f"guidance {name!r}: cannot load it ({exc})") from None
         if isinstance(target, type) and issubclass(target, GuidancePolicy):
-            return target
+
+            def build(config: GuidanceConfig) -> GuidancePolicy:
+                try:
+                    return target(config)
+                except TypeError as exc:
+                    raise ConfigError(
+                        f"guidance {name!r}: its class must take the GuidanceConfig ({exc})"
+                    ) from None
+
+            return build
         if callable(target):
             return lambda _config: FunctionPolicy(target, name)
         raise ConfigError(f"guidance {name!r}: not a GuidancePolicy subclass or a function")
@@ -409,11 +422,15 @@ class Session:
         return self.finish()
 
     def start(self) -> Trace:
-        """Begin a trial: the empty trace, the policy's reset. Then, for every sample ``i``,
+        """Begin the trial: the empty trace, the policy's reset. Then, for every sample ``i``,
         :meth:`observe` and :meth:`advance`; :meth:`finish` returns the trace (this is what
-        :meth:`run` does, and what the Gymnasium env does one step at a time)."""
+        :meth:`run` does, and what the Gymnasium env does one step at a time). A session runs
+        once (the physics state is not rewound)."""
+        if hasattr(self, "trace"):
+            raise RuntimeError("a Session runs once: build a new one for another trial")
         cfg = self.config
         n = cfg.n_samples
+        self._energy_window = max(1, round(ENERGY_WINDOW_S / cfg.sim.sample_dt))
         self.trace = Trace(
             config=cfg,
             time=np.arange(n) * cfg.sim.sample_dt,
@@ -483,8 +500,8 @@ class Session:
                 mujoco.mj_step2(m, d)
             trace.device_force[i] = total / steps
             trace.device_energy[i] = energy
-            window = max(1, round(ENERGY_WINDOW_S / cfg.sim.sample_dt))
-            injected = float(trace.device_energy[max(0, i + 1 - window) : i + 1].sum())
+            first = max(0, i + 1 - self._energy_window)
+            injected = float(trace.device_energy[first : i + 1].sum())
             if injected > MAX_INJECTED_ENERGY_J:
                 reason = (
                     f"the guidance fed {injected:.2g} J into the hand within "

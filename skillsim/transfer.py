@@ -305,6 +305,7 @@ def evaluate(transfer: SkillTransfer, trainee: np.ndarray) -> dict[str, object]:
         "noise_after": after["noise_mm"],
         "stop_reason": result.stop_reason,
         "iterations": result.iterations,
+        "bound_mm": None if result.bound_m is None else 1e3 * result.bound_m,
         "lowpass_cutoff_hz": cutoff,
         "lowpass_enhancement_pct": metrics.skill_enhancement(result.expert_before, lowpass_prob),
         "windows": {"N": before, "C": after, "lowpass": reference},

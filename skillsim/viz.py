@@ -38,7 +38,7 @@ MOVING_BODIES = ("turret", "upper_arm", "coupler", "forearm", "stylus")
 
 
 def blueprint() -> rrb.Blueprint:
-    """Default layout: the 3-D scene beside four plots."""
+    """Default layout: the 3-D scene beside five plots."""
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Spatial3DView(origin="world", name="Phantom and trainee"),
@@ -46,6 +46,7 @@ def blueprint() -> rrb.Blueprint:
                 rrb.TimeSeriesView(origin="plots/tracking_error_mm", name="Tracking error (mm)"),
                 rrb.TimeSeriesView(origin="plots/force_n", name="Force (N)"),
                 rrb.TimeSeriesView(origin="plots/eps", name="eps (novice probability)"),
+                rrb.TimeSeriesView(origin="plots/deviation_mm", name="max |C - N| (mm)"),
                 rrb.TimeSeriesView(origin="plots/joint_angles_deg", name="Joint angles (deg)"),
             ),
             column_shares=[3, 2],

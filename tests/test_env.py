@@ -125,3 +125,26 @@ def test_bad_actions_are_clear_errors():
         env.step(np.array([np.nan, 0.0, 0.0]))
     with pytest.raises(ValueError, match="action"):
         env.step(np.zeros(4))
+
+
+def test_reset_without_a_seed_gives_the_next_episode_of_a_deterministic_stream():
+    def episodes(env):
+        firsts = []
+        for k in range(3):
+            env.reset(seed=5) if k == 0 else env.reset()
+            firsts.append(env.step(np.zeros(3, dtype=np.float32))[0])
+        return firsts
+
+    a = episodes(gym.make("skillsim/Guidance-v0", duration_s=1.0))
+    b = episodes(gym.make("skillsim/Guidance-v0", duration_s=1.0))
+    np.testing.assert_array_equal(np.array(a), np.array(b))  # same seed, same stream
+    assert not np.array_equal(a[1], a[2])  # a new episode, new tremor
+
+
+def test_reward_scores_the_state_after_the_action():
+    env = gym.make("skillsim/Guidance-v0", duration_s=1.0, reward_weights={"tremor": 0.0})
+    env.reset(seed=0)
+    _, r0, *_ = env.step(np.zeros(3, dtype=np.float32))
+    env.reset(seed=0)
+    _, r1, *_ = env.step(np.array([0.0, 0.0, 8.5], dtype=np.float32))
+    assert r1 != r0  # the first step's reward already sees the first action

@@ -140,3 +140,44 @@ def test_a_trained_ppo_agent_runs_through_compare(tmp_path, capsys):
     rows = list(csv.DictReader((out / "results.csv").open()))
     assert rows[1]["policy"] == str(path) and rows[1]["diverged"] == ""
     json.dumps(rows)  # plain data
+
+
+def returns_text(observation):
+    return "up"
+
+
+class NoConfig(GuidancePolicy):
+    def __init__(self):
+        pass
+
+
+@pytest.mark.parametrize(
+    ("name", "message"),
+    [
+        ("tests.test_policies:returns_text", "not 3 forces"),
+        ("tests.test_policies:NoConfig", "must take the GuidanceConfig"),
+        (":nothing", "cannot load"),
+    ],
+)
+def test_broken_user_policies_are_one_line_errors(name, message):
+    with pytest.raises(ConfigError, match=message):
+        Session(session_config(duration=1.0, guidance=name)).run()
+
+
+def test_a_session_runs_once():
+    session = Session(session_config(duration=1.0))
+    session.run()
+    with pytest.raises(RuntimeError, match="runs once"):
+        session.run()
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--hands", ""], "at least one hand"),
+        (["--policies", "none,none"], "names one twice"),
+    ],
+)
+def test_compare_rejects_empty_or_repeated_names(capsys, args, message):
+    code, _, err = run_cli(["compare", "--seeds", "1", *args], capsys)
+    assert code == 2 and message in err

@@ -54,6 +54,11 @@ OBSERVATION_BOUNDS = np.concatenate(
         np.ones(3),
     ]
 ).astype(np.float32)
+#: bounds of the impedance action: reference offset (m), stiffness (N/m), damping (N s/m)
+IMPEDANCE_LOW = np.array([-MAX_OFFSET_M] * 3 + [0.0] * 6, np.float32)
+IMPEDANCE_HIGH = np.array(
+    [MAX_OFFSET_M] * 3 + [MAX_GUIDANCE_STIFFNESS] * 3 + [MAX_GUIDANCE_DAMPING] * 3, np.float32
+)
 #: reward weights (all >= 0); see the class docstring
 DEFAULT_REWARD = {"tracking": 1.0, "tremor": 1.0, "force": 0.1}
 
@@ -103,10 +108,12 @@ class GuidanceEnv(gym.Env):
 
     ## Reward
     r = -(w_tracking e^2 + w_tremor j^2 + w_force |F|^2) with e the tracking error of the
-    measured tip in mm, j the norm of the third difference of the last four measured samples
-    in mm (high-frequency motion: tremor and jitter) and F the mean device force over the
-    step in N. Default weights ``{"tracking": 1.0, "tremor": 1.0, "force": 0.1}``; ``info``
-    holds each term (``reward_tracking``, ``reward_tremor``, ``reward_force``).
+    encoder sample recorded after the action, in mm, j the norm of the third difference of
+    the last four encoder samples up to it, in mm (high-frequency motion: tremor and jitter),
+    and F the mean device force over the step, in N. (The episode's last step has no later
+    sample and scores the last one recorded.) Default weights
+    ``{"tracking": 1.0, "tremor": 1.0, "force": 0.1}``; ``info`` holds each term
+    (``reward_tracking``, ``reward_tremor``, ``reward_force``).
 
     ## Episode end
     Truncated after ``duration_s`` (default: the scenario's); terminated if the session
@@ -122,7 +129,9 @@ class GuidanceEnv(gym.Env):
     ``"left"``), ``hand_overrides`` (HandProfile fields, SI), ``duration_s`` (1 to 3600;
     default: the scenario's), ``reward_weights``, ``action_mode`` (``"force"`` or
     ``"impedance"``), ``policy`` (a built-in guidance name or None), ``guidance_config``
-    (a :class:`GuidanceConfig` for it), ``seed`` (also settable in ``reset``).
+    (a :class:`GuidanceConfig` for it), ``seed``: the first episode's seed. ``reset(seed=s)``
+    starts a new deterministic stream of episode seeds from s; ``reset()`` without a seed takes
+    the stream's next one (new tremor and noise, the same task).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
@@ -171,14 +180,10 @@ class GuidanceEnv(gym.Env):
         if action_mode == "force":
             self.action_space = spaces.Box(-max_force, max_force, (3,), np.float32)
         else:
-            low = np.array([-MAX_OFFSET_M] * 3 + [0.0] * 6, np.float32)
-            high = np.array(
-                [MAX_OFFSET_M] * 3 + [MAX_GUIDANCE_STIFFNESS] * 3 + [MAX_GUIDANCE_DAMPING] * 3,
-                np.float32,
-            )
-            self.action_space = spaces.Box(low, high, dtype=np.float32)
+            self.action_space = spaces.Box(IMPEDANCE_LOW, IMPEDANCE_HIGH, dtype=np.float32)
         self.observation_space = spaces.Box(-OBSERVATION_BOUNDS, OBSERVATION_BOUNDS)
         self.session: Session | None = None
+        self._episode_seeds = np.random.default_rng(seed)
         self._index = 0
         self._done = False
 
@@ -188,8 +193,13 @@ class GuidanceEnv(gym.Env):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        if seed is not None:
+        if seed is not None:  # a new stream of episode seeds
+            self._episode_seeds = np.random.default_rng(int(seed))
             self.config = dataclasses.replace(self.config, seed=int(seed))
+        elif self.session is not None:  # the next episode of the stream: new noise, same start
+            self.config = dataclasses.replace(
+                self.config, seed=int(self._episode_seeds.integers(2**31))
+            )
         self.session = Session(self.config)
         self.session.start()
         self._index = 0
@@ -206,23 +216,24 @@ class GuidanceEnv(gym.Env):
                 f"action: expected {self.action_space.shape} finite numbers, got {action!r}"
             )
         session, i = self.session, self._index
-        command = self._command(np.clip(action, self.action_space.low, self.action_space.high))
         try:
+            command = self._command(np.clip(action, self.action_space.low, self.action_space.high))
             session.advance(i, command)
         except SimulationDiverged as exc:
             self._done = True
             info = {**self._info(), "diverged": str(exc), "summary": summary(exc.trace)}
             return self._obs(), -self._penalty(), True, False, info
-        terms = self._reward_terms(i)
-        reward = -sum(self.weights[k] * v for k, v in terms.items())
         self._index = i + 1
         truncated = self._index >= self.config.n_samples
         if truncated:
             self._done = True
+            terms = self._reward_terms(i, i)  # no sample after the last one
             info = {**self._info(), "summary": summary(self.trace())}
         else:
             self._observation = session.observe(self._index)
+            terms = self._reward_terms(i + 1, i)
             info = self._info()
+        reward = -sum(self.weights[k] * v for k, v in terms.items())
         info.update({f"reward_{k}": -self.weights[k] * v for k, v in terms.items()})
         return self._obs(), float(reward), False, truncated, info
 
@@ -238,8 +249,7 @@ class GuidanceEnv(gym.Env):
         """The servo command for this step from the (clipped) action."""
         session = self.session
         if self.action_mode == "impedance":
-            measured = self._observation.encoder_history[-1]
-            return ImpedanceCommand(measured + action[:3], action[3:6], action[6:9])
+            return impedance_command(self._observation.encoder_history[-1], action)
         if self.config.guidance == "none":
             return ForceCommand(action)
         try:
@@ -250,17 +260,19 @@ class GuidanceEnv(gym.Env):
             return ForceCommand(base.force + action)
         return dataclasses.replace(base, force=action)
 
-    def _reward_terms(self, i: int) -> dict[str, float]:
+    def _reward_terms(self, sample: int, step: int) -> dict[str, float]:
+        """The reward's terms: tracking and tremor of the encoder ``sample`` recorded after the
+        action, force of the ``step`` just taken."""
         trace = self.session.trace
-        error_mm = 1e3 * (trace.measured[i] - trace.target[i])
+        error_mm = 1e3 * (trace.measured[sample] - trace.target[sample])
         jerk_mm = np.zeros(3)
-        if i >= 3:
-            x = trace.measured
-            jerk_mm = 1e3 * (x[i] - 3 * x[i - 1] + 3 * x[i - 2] - x[i - 3])
+        if sample >= 3:
+            x, j = trace.measured, sample
+            jerk_mm = 1e3 * (x[j] - 3 * x[j - 1] + 3 * x[j - 2] - x[j - 3])
         return {
             "tracking": float(error_mm @ error_mm),
             "tremor": float(jerk_mm @ jerk_mm),
-            "force": float(trace.device_force[i] @ trace.device_force[i]),
+            "force": float(trace.device_force[step] @ trace.device_force[step]),
         }
 
     def _penalty(self) -> float:
@@ -278,6 +290,13 @@ class GuidanceEnv(gym.Env):
             "target": trace.target[i].copy(),
             "window": trace.measured[max(0, i - 599) : i + 1].copy(),
         }
+
+
+def impedance_command(measured: np.ndarray, action: np.ndarray) -> ImpedanceCommand:
+    """The servo command of an impedance action (9,) (offset m, K N/m, B N s/m; clipped to the
+    action space's bounds) at the measured tip ``measured`` (3,) m."""
+    action = np.clip(action, IMPEDANCE_LOW, IMPEDANCE_HIGH)
+    return ImpedanceCommand(measured + action[:3], action[3:6], action[6:9])
 
 
 def observation_vector(session: Session, index: int) -> np.ndarray:

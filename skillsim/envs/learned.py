@@ -10,11 +10,10 @@ from pathlib import Path
 import numpy as np
 
 from skillsim.config import ConfigError, DeviceConfig, GuidanceConfig
-from skillsim.envs.guidance_env import observation_vector
+from skillsim.envs.guidance_env import impedance_command, observation_vector
 from skillsim.session import (
     ForceCommand,
     GuidancePolicy,
-    ImpedanceCommand,
     Observation,
     ServoCommand,
     Session,
@@ -66,8 +65,7 @@ class LearnedPolicy(GuidancePolicy):
         if action.shape == (3,):
             return ForceCommand(np.clip(action, -self.max_force, self.max_force))
         if action.shape == (9,):
-            measured = observation.encoder_history[-1]
-            return ImpedanceCommand(measured + action[:3], action[3:6], action[6:9])
+            return impedance_command(observation.encoder_history[-1], action)
         raise ConfigError(f"{self.name}: actions of shape {action.shape}, expected (3,) or (9,)")
 
 

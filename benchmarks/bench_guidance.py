@@ -21,25 +21,16 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import torch
 
-from skillsim import mentors, scenario
+from skillsim import mentors
 from skillsim.config import PaperTransferConfig, SkillTransferConfig
 from skillsim.guidance import load_skillnet
-from skillsim.session import Session, SessionConfig
-from skillsim.trainee import PROFILES
+from skillsim.session import Session, SessionConfig, trial_config
 from skillsim.transfer import SkillTransfer
 
 
 def left_squiggly(duration_s: float | None = None, guidance: str = "none") -> SessionConfig:
     """The benchmark's run: left hand on squiggly, seed 1."""
-    task = scenario.load("squiggly")
-    return SessionConfig(
-        scenario=task,
-        hand_name="left",
-        hand=task.hand(PROFILES["left"]),
-        seed=1,
-        duration_s=duration_s,
-        guidance=guidance,
-    )
+    return trial_config("squiggly", "left", seed=1, duration_s=duration_s, guidance=guidance)
 
 
 def call_ms(engine: SkillTransfer, window, repeats: int) -> float:

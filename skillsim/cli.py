@@ -37,7 +37,14 @@ from skillsim.config import (
 )
 from skillsim.outputs import check_writable, write_json
 from skillsim.scenario import MAX_DURATION_S
-from skillsim.session import GUIDANCE, SessionConfig, SimulationDiverged, Trace, config_dict
+from skillsim.session import (
+    GUIDANCE,
+    SessionConfig,
+    SimulationDiverged,
+    Trace,
+    config_dict,
+    trial_config,
+)
 from skillsim.session import run as run_session
 from skillsim.session import summary as run_summary
 from skillsim.trainee import PROFILES
@@ -563,14 +570,7 @@ def assess(
         positions, source = read_positions(file, window), str(file)
     else:
         scenario = scenario or "squiggly"
-        task = scenario_mod.load(scenario)
-        config = SessionConfig(
-            scenario=task,
-            hand_name=hand,
-            hand=task.hand(PROFILES[hand]),
-            seed=seed,
-            duration_s=duration,
-        )
+        config = trial_config(scenario, hand, seed=seed, duration_s=duration)
         positions = check_positions(run_session(config).measured, window, f"--scenario {scenario}")
         source = f"simulated {scenario}, {hand} hand, seed {seed}"
     windows = sliding_windows(positions, window, stride)
@@ -635,13 +635,7 @@ def transfer(
     model, _ = _load_weights(weights)
     window, rate = model.config.window, model.config.rate_hz
     task = scenario_mod.load(scenario)
-    config = SessionConfig(
-        scenario=task,
-        hand_name=hand,
-        hand=task.hand(PROFILES[hand]),
-        seed=seed,
-        duration_s=max(1.0, start + window / rate),
-    )
+    config = trial_config(task, hand, seed=seed, duration_s=max(1.0, start + window / rate))
     if config.n_samples > task.timing.duration_s / config.sim.sample_dt + 1e-9:
         raise SkillsimError(
             f"--start {start:g}: the window must end within the scenario's "

@@ -23,7 +23,13 @@ import torch
 from skillsim import scenario as scenario_mod
 from skillsim.config import ConfigError, GuidanceConfig
 from skillsim.guidance import load_skillnet
-from skillsim.session import Session, SessionConfig, SimulationDiverged, policy_factory, summary
+from skillsim.session import (
+    Session,
+    SimulationDiverged,
+    policy_factory,
+    summary,
+    trial_config,
+)
 from skillsim.skillnet.data import sliding_windows
 from skillsim.skillnet.train import expert_probability
 from skillsim.trainee import PROFILES
@@ -100,11 +106,9 @@ def trial(
     """One run: ``MEASURES`` (SkillNet's expert probability is the mean over the executed
     trajectory's 20 s windows, None if shorter), ``mean_eps`` and the divergence message."""
     torch.set_num_threads(1)
-    loaded = scenario_mod.load(task)
-    config = SessionConfig(
-        scenario=loaded,
-        hand_name=hand,
-        hand=loaded.hand(PROFILES[hand]),
+    config = trial_config(
+        task,
+        hand,
         guidance=policy,
         guidance_config=guidance,
         seed=seed,

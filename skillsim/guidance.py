@@ -87,13 +87,17 @@ def load_skillnet(path: str | Path | None = None) -> SkillNet:
 
 
 class _TransferPolicy(GuidancePolicy):
-    """Shared set-up of the policies that run a skill transfer."""
+    """Shared set-up of the policies that run a skill transfer: the transfer config and the
+    spring are the fields ``transfer_field`` and ``stiffness_field`` of the GuidanceConfig.
+    ``model`` (SkillNet) and ``mentor`` (600, 3) m default to ``config.weights`` and
+    ``config.mentor``."""
+
+    transfer_field = "paper"
+    stiffness_field = "stiffness_n_m"
 
     def __init__(
         self,
         config: GuidanceConfig,
-        transfer: TransferConfig,
-        stiffness: tuple[float, float, float],
         model: SkillNet | None = None,
         mentor: np.ndarray | None = None,
     ) -> None:
@@ -101,9 +105,10 @@ class _TransferPolicy(GuidancePolicy):
         self.model = model if model is not None else load_skillnet(config.weights or None)
         window = self.model.config.window
         mentor = mentor if mentor is not None else mentors.load(config.mentor, window)
+        transfer: TransferConfig = getattr(config, self.transfer_field)
         self.transfer = SkillTransfer(self.model, mentor, transfer)
         self.window = window
-        self.stiffness = np.asarray(stiffness, dtype=float)
+        self.stiffness = np.asarray(getattr(config, self.stiffness_field), dtype=float)
 
     def _enhance(self, history: np.ndarray) -> tuple[np.ndarray, float, float]:
         """C (T, 3), eps and the max deviation (m) for the newest window of ``history``."""
@@ -119,14 +124,6 @@ class PaperGuidance(_TransferPolicy):
     """Eq. 6-7 with the paper's transfer; see the module docstring."""
 
     name = "paper"
-
-    def __init__(
-        self,
-        config: GuidanceConfig,
-        model: SkillNet | None = None,
-        mentor: np.ndarray | None = None,
-    ) -> None:
-        super().__init__(config, config.paper, config.stiffness_n_m, model, mentor)
 
     def command(self, observation: Observation) -> ServoCommand:
         history = observation.encoder_history
@@ -145,18 +142,12 @@ class SkillGuidance(_TransferPolicy):
 
     name = "skill"
     servo_rate = True
-
-    def __init__(
-        self,
-        config: GuidanceConfig,
-        model: SkillNet | None = None,
-        mentor: np.ndarray | None = None,
-    ) -> None:
-        super().__init__(config, config.skill, config.skill_stiffness_n_m, model, mentor)
-        self.damping = config.damping_ns_m
+    transfer_field = "skill"
+    stiffness_field = "skill_stiffness_n_m"
 
     def reset(self, session: Session) -> None:
         super().reset(session)
+        self.damping = self.config.damping_ns_m
         self.sample_dt = session.config.sim.sample_dt
         self.sim_dt = session.config.sim.sim_dt
         self.min_samples = max(3, round(self.config.min_history_s / self.sample_dt))

@@ -38,6 +38,7 @@ from skillsim.config import (
 )
 from skillsim.device import ORIGIN_SITE, TIP_SITE, Device, as_slice, load_spec
 from skillsim.scenario import MAX_DURATION_S, Scenario
+from skillsim.scenario import load as load_scenario
 
 #: a joint faster than this (rad/s) means the loop has gone unstable
 MAX_JOINT_SPEED = 100.0
@@ -333,6 +334,16 @@ def summary(trace: Trace) -> dict[str, Any]:
         "mean_eps": float(trace.eps[guided].mean()) if guided.any() else None,
         "max_deviation_mm": 1e3 * float(trace.deviation[guided].max()) if guided.any() else None,
     }
+
+
+def trial_config(task: str | Scenario, hand: str, **fields: Any) -> SessionConfig:
+    """The config of a trial of hand profile ``hand`` (a ``trainee.PROFILES`` name) on
+    ``task`` (a scenario name, path or :class:`Scenario`) with the scenario's hand overrides
+    applied; ``fields`` sets any other :class:`SessionConfig` field."""
+    loaded = task if isinstance(task, Scenario) else load_scenario(task)
+    return SessionConfig(
+        scenario=loaded, hand_name=hand, hand=loaded.hand(trainee.PROFILES[hand]), **fields
+    )
 
 
 def config_dict(config: SessionConfig) -> dict[str, Any]:

@@ -4,24 +4,14 @@ from __future__ import annotations
 
 import pytest
 
-from skillsim import scenario
-from skillsim.session import SessionConfig
-from skillsim.trainee import PROFILES
+from skillsim.session import SessionConfig, trial_config
 
 
 def session_config(
     name: str = "squiggly", hand: str = "right", seed: int = 0, duration: float | None = 10.0, **kw
 ) -> SessionConfig:
     """A run of ``duration`` s of the built-in scenario ``name`` with the hand profile ``hand``."""
-    task = scenario.load(name)
-    return SessionConfig(
-        scenario=task,
-        hand_name=hand,
-        hand=task.hand(PROFILES[hand]),
-        seed=seed,
-        duration_s=duration,
-        **kw,
-    )
+    return trial_config(name, hand, seed=seed, duration_s=duration, **kw)
 
 
 @pytest.fixture(autouse=True)

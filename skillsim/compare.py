@@ -12,7 +12,7 @@ import dataclasses
 import functools
 import math
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Hashable
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
@@ -176,15 +176,19 @@ def map_jobs(
     return results
 
 
-def table(rows: list[dict[str, Any]]) -> dict[tuple[str, str], dict[str, Any]]:
-    """(policy, hand) -> runs, diverged and (mean, std) of every measure over the runs that
-    did not diverge (std with ddof = 1; NaN for one run)."""
-    out: dict[tuple[str, str], dict[str, Any]] = {}
-    for key in dict.fromkeys((r["policy"], r["hand"]) for r in rows):
-        mine = [r for r in rows if (r["policy"], r["hand"]) == key]
+def table(
+    rows: list[dict[str, Any]],
+    group: Callable[[dict[str, Any]], Hashable] = lambda r: (r["policy"], r["hand"]),
+    measures: tuple[str, ...] = MEASURES,
+) -> dict[Hashable, dict[str, Any]]:
+    """``group(row)`` (default (policy, hand)) -> runs, diverged and (mean, std) of each of
+    ``measures`` over the runs that did not diverge (std with ddof = 1; NaN for one run)."""
+    out: dict[Hashable, dict[str, Any]] = {}
+    for key in dict.fromkeys(group(r) for r in rows):
+        mine = [r for r in rows if group(r) == key]
         ok = [r for r in mine if r["diverged"] is None]
         entry: dict[str, Any] = {"runs": len(mine), "diverged": len(mine) - len(ok)}
-        for measure in MEASURES:
+        for measure in measures:
             values = np.array([r[measure] for r in ok if r[measure] is not None], dtype=float)
             mean = float(values.mean()) if values.size else math.nan
             std = float(values.std(ddof=1)) if values.size > 1 else math.nan
@@ -212,6 +216,17 @@ def markdown(rows: list[dict[str, Any]], config: CompareConfig) -> str:
     return "\n".join(lines) + "\n"
 
 
+def pyplot():
+    """matplotlib's pyplot on the headless Agg backend (imported only when figures are made)."""
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
 def write(rows: list[dict[str, Any]], config: CompareConfig, out: Path) -> list[Path]:
     """``results.csv``, ``summary.md`` and ``compare.png`` in the folder ``out``."""
     out.mkdir(parents=True, exist_ok=True)
@@ -221,12 +236,7 @@ def write(rows: list[dict[str, Any]], config: CompareConfig, out: Path) -> list[
         writer.writeheader()
         writer.writerows(rows)
     (out / "summary.md").write_text(markdown(rows, config))
-    os.environ.setdefault("MPLBACKEND", "Agg")
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     summary_table = table(rows)
     keys = list(summary_table)
     shown = ("tracking_rmse_mm", "path_rmse_mm", "tremor_energy", "expert_prob", "mean_force_n")

@@ -148,6 +148,7 @@ class SkillGuidance(_TransferPolicy):
     def reset(self, session: Session) -> None:
         super().reset(session)
         self.damping = self.config.damping_ns_m
+        self.has_spring = bool(self.stiffness.any())
         self.sample_dt = session.config.sim.sample_dt
         self.sim_dt = session.config.sim.sim_dt
         self.min_samples = max(3, round(self.config.min_history_s / self.sample_dt))
@@ -181,10 +182,10 @@ class SkillGuidance(_TransferPolicy):
             return np.zeros(3)
         self.voluntary += self.voluntary_alpha * (velocity - self.voluntary)
         self.reference += self.voluntary * self.sim_dt
-        force = self.eps * (
-            self.stiffness * (self.reference - encoder) + self.damping * (self.voluntary - velocity)
-        )
-        return self._passive(force, velocity)
+        force = self.damping * (self.voluntary - velocity)
+        if self.has_spring:  # K_s = 0 by default: no spring term on the 1 kHz path
+            force += self.stiffness * (self.reference - encoder)
+        return self._passive(self.eps * force, velocity)
 
     def _passive(self, force: np.ndarray, velocity: np.ndarray) -> np.ndarray:
         """``force`` limited by the energy tank; updates the tank."""

@@ -22,7 +22,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import json
-import os
+import math
 from pathlib import Path
 from typing import Any
 
@@ -252,30 +252,37 @@ def closed_loop_experiment(config: ReproduceConfig) -> dict[str, Any]:
     ]
     runs = compare.map_jobs(closed_loop_run, jobs, config.workers)
     base = {r["seed"]: r for r in runs if r["label"] == "none"}
+    for run in runs:  # paired changes against the unguided run of the same seed, %
+        for key in ("tremor_energy", "tracking_rmse_mm"):
+            run[f"{key}_change_pct"] = 100 * (run[key] / base[run["seed"]][key] - 1)
+    measures = (
+        "tremor_energy_change_pct",
+        "tracking_rmse_mm_change_pct",
+        "tracking_rmse_mm",
+        "tremor_energy",
+        "apen",
+        "expert_prob",
+        "mean_force_n",
+    )
+    stats = compare.table(runs, group=lambda r: r["label"], measures=measures)
     table = {}
-    for label in closed_loop_policies(config.weights):
-        mine = [r for r in runs if r["label"] == label]
-        ok = [r for r in mine if r["diverged"] is None]
+    for label, entry in stats.items():
 
-        def mean(key: str, ok=ok) -> float | None:
-            return float(np.mean([r[key] for r in ok])) if ok else None
-
-        def change_pct(key: str, ok=ok) -> float | None:
-            if not ok:
-                return None
-            return 100 * float(np.mean([r[key] / base[r["seed"]][key] - 1 for r in ok]))
+        def mean(key: str, entry=entry) -> float | None:
+            value = entry[key][0]
+            return None if math.isnan(value) else value
 
         table[label] = {
-            "runs": len(mine),
-            "diverged": len(mine) - len(ok),
-            "tremor_change_pct": change_pct("tremor_energy"),
-            "rmse_change_pct": change_pct("tracking_rmse_mm"),
+            "runs": entry["runs"],
+            "diverged": entry["diverged"],
+            "tremor_change_pct": mean("tremor_energy_change_pct"),
+            "rmse_change_pct": mean("tracking_rmse_mm_change_pct"),
             "tracking_rmse_mm": mean("tracking_rmse_mm"),
             "tremor_energy_mm": mean("tremor_energy"),
             "apen": mean("apen"),
             "expert_prob": mean("expert_prob"),
             "mean_force_n": mean("mean_force_n"),
-            "peak_force_n": float(max(r["peak_force_n"] for r in mine)),
+            "peak_force_n": max(r["peak_force_n"] for r in runs if r["label"] == label),
         }
     return {"table": table, "runs": runs}
 
@@ -377,11 +384,7 @@ def markdown(results: dict[str, Any]) -> str:
 
 def figures(results: dict[str, Any], out: Path) -> list[Path]:
     """PNG figures of the four experiments in ``out``."""
-    os.environ.setdefault("MPLBACKEND", "Agg")
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = compare.pyplot()
 
     paths: list[Path] = []
 

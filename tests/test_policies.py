@@ -4,7 +4,6 @@ user policies load; `skillsim compare` writes its files."""
 from __future__ import annotations
 
 import csv
-import json
 
 import numpy as np
 import pytest
@@ -139,7 +138,7 @@ def test_a_trained_ppo_agent_runs_through_compare(tmp_path, capsys):
     assert code == 0
     rows = list(csv.DictReader((out / "results.csv").open()))
     assert rows[1]["policy"] == str(path) and rows[1]["diverged"] == ""
-    json.dumps(rows)  # plain data
+    assert 0 < float(rows[1]["tracking_rmse_mm"]) < 150  # the agent's run was measured
 
 
 def returns_text(observation):

@@ -6,13 +6,16 @@ Bad input ends with a one-line ``skillsim: error: ...`` on stderr and exit code 
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
+import os
 import shutil
 import subprocess
 import sys
 import tempfile
-from collections.abc import Callable
+import traceback
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -24,6 +27,7 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
+from skillsim import interrupts
 from skillsim import scenario as scenario_mod
 from skillsim.config import (
     ConfigError,
@@ -35,10 +39,19 @@ from skillsim.config import (
     replace,
     to_dict,
 )
-from skillsim.outputs import check_writable, write_json
+from skillsim.jobs import SweepInterrupted
+from skillsim.outputs import (
+    check_folder,
+    check_outputs,
+    is_stdout,
+    write_folder,
+    write_json,
+)
 from skillsim.scenario import MAX_DURATION_S
 from skillsim.session import (
     GUIDANCE,
+    RunInterrupted,
+    Session,
     SessionConfig,
     SimulationDiverged,
     Trace,
@@ -124,7 +137,7 @@ def sidecar(path: Path) -> Path:
     return path.with_name(f"{path.stem}.config.json")
 
 
-def _print_summary(figures: dict[str, Any]) -> None:
+def _print_summary(figures: dict[str, Any], console: Console) -> None:
     table = Table(title=f"{figures['scenario']} · {figures['hand']} hand · {figures['guidance']}")
     table.add_column("measure")
     table.add_column("value", justify="right")
@@ -150,7 +163,7 @@ def _print_summary(figures: dict[str, Any]) -> None:
     ]
     for name, value in rows:
         table.add_row(name, value)
-    stdout.print(table)
+    console.print(table)
 
 
 def _spawn_viewer(path: Path) -> None:
@@ -177,6 +190,11 @@ def _write_outputs(
         write_json(json_path, {**figures, "config": resolved})
 
 
+def _console(json_path: Path | None) -> Console:
+    """Where tables are printed: standard output, unless the JSON goes there."""
+    return stderr if json_path is not None and is_stdout(json_path) else stdout
+
+
 def _check_duration(
     ctx: click.Context, param: click.Parameter, value: float | None
 ) -> float | None:
@@ -187,19 +205,14 @@ def _check_duration(
 
 def _check_outputs(record: Path | None, json_path: Path | None) -> None:
     """Fail before any work if an output cannot be written or two outputs share a file."""
-    named = {"--record": record, "--json": json_path}
-    if record is not None:
-        named["--record (its config)"] = sidecar(record)
-    paths = {k: p.resolve() for k, p in named.items() if p is not None}
-    for option, path in paths.items():
-        clash = [other for other, p in paths.items() if p == path and other != option]
-        if clash:
-            raise SkillsimError(f"{option} {named[option]}: the same file as {clash[0]}")
-    if record is not None:
-        check_writable(record, "--record")
-        check_writable(sidecar(record), "--record")
-    if json_path is not None:
-        check_writable(json_path, "--json")
+    check_outputs(
+        {
+            "--record": record,
+            "--record (its config)": None if record is None else sidecar(record),
+            "--json": json_path,
+        },
+        allow_stdout=("--json",),
+    )
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -238,7 +251,10 @@ def cli() -> None:
 @seed_option
 @click.option("--record", type=click.Path(path_type=Path), help="Write a Rerun recording (.rrd).")
 @click.option(
-    "--json", "json_path", type=click.Path(path_type=Path), help="Write the figures as JSON."
+    "--json",
+    "json_path",
+    type=click.Path(path_type=Path, allow_dash=True),
+    help="Write the figures as JSON ('-': standard output).",
 )
 @click.option("--spawn", is_flag=True, help="Open the Rerun viewer on the recording.")
 @click.option("--tremor-amp", type=float, help="Tremor RMS at the tip, mm.")
@@ -271,8 +287,9 @@ def run(
     """Simulate one trial and print its figures.
 
     With --record, the resolved config is also saved beside the recording as NAME.config.json.
+    A diverged or interrupted run (Ctrl-C, SIGTERM) writes the recording and the JSON of the
+    samples before it, marked "diverged" or "interrupted".
     """
-    _check_outputs(record, json_path)
     task = scenario_mod.load(scenario)
     profile = resolve_hand(task.hand(PROFILES[hand]), hand_flags, hand_params)
     config = SessionConfig(
@@ -284,54 +301,69 @@ def run(
         seed=seed,
         duration_s=duration,
     )
+    session = Session(config)  # builds the policy: its weights, mentor, user code
     if spawn and record is None:
         record = Path(tempfile.mkdtemp(prefix="skillsim-")) / "run.rrd"
-    with _progress("simulating", "samples") as bar:
-        job = bar.add_task("run", total=config.n_samples, status="")
+    _check_outputs(record, json_path)
+    stop: SimulationDiverged | RunInterrupted | None = None
+    with _progress("simulating", "samples", config.n_samples) as update:
         try:
-            trace = run_session(config, progress=lambda done, _: bar.update(job, completed=done))
-        except SimulationDiverged as exc:
-            _write_outputs(exc.trace, record, None, {})
-            raise
-    figures = run_summary(trace)
-    _write_outputs(trace, record, json_path, figures)
-    _print_summary(figures)
+            trace = session.run(progress=lambda done, _: update(done))
+        except (SimulationDiverged, RunInterrupted) as exc:
+            trace, stop = exc.trace, exc
+    with interrupts.held():
+        figures = {
+            **run_summary(trace),
+            "diverged": isinstance(stop, SimulationDiverged),
+            "interrupted": isinstance(stop, RunInterrupted),
+            "message": None if stop is None else str(stop),
+        }
+        _write_outputs(trace, record, json_path, figures)
+    if isinstance(stop, RunInterrupted):
+        written = [str(p) for p in (record, json_path) if p is not None]
+        kept = (
+            f"kept in {', '.join(written)}" if written else "nothing written (no --record, --json)"
+        )
+        raise KeyboardInterrupt(
+            f"stopped at t = {len(trace.time) * config.sim.sample_dt:.1f} s; "
+            f"the {len(trace.time)} samples before it {kept}"
+        ) from stop.__cause__
+    if stop is not None:
+        raise stop
+    _print_summary(figures, _console(json_path))
     if record is not None:
         stderr.print(f"recording: {record}")
         if spawn:
             _spawn_viewer(record)
 
 
-def _output_folder(out: Path) -> None:
-    """Create the ``--out`` folder (or fail in one line) before any work."""
-    if out.exists() and not out.is_dir():
-        raise SkillsimError(f"--out {out}: exists and is not a folder")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise SkillsimError(f"--out {out}: cannot create the folder ({exc.strerror})") from None
-    check_writable(out / "summary.md", "--out")
+@contextlib.contextmanager
+def _progress(label: str, unit: str, total: int) -> Iterator[Callable[..., None]]:
+    """Yield ``update(done, status="")`` for a job of ``total`` units: a bar on a terminal,
+    else a plain line at the start, at every tenth and at the end (for logs)."""
+    if stderr.is_terminal:
+        with Progress(
+            TextColumn(f"[bold]{label}"),
+            BarColumn(),
+            TextColumn(f"{{task.completed}}/{{task.total}} {unit}"),
+            TextColumn("{task.fields[status]}"),
+            TimeRemainingColumn(),
+            console=stderr,
+            transient=True,
+        ) as bar:
+            job = bar.add_task(label, total=total, status="")
+            yield lambda done, status="": bar.update(job, completed=done, status=status)
+        return
+    step = max(1, math.ceil(total / 10))
+    shown = [0]
 
+    def update(done: int, status: str = "") -> None:
+        if done >= shown[0] + step or (done == total and shown[0] != total):
+            shown[0] = done
+            click.echo(f"skillsim: {label}: {done}/{total} {unit} {status}".rstrip(), err=True)
 
-def _write_folder(out: Path, writer: Callable[[Path], list[Path]]) -> list[Path]:
-    """Let ``writer`` fill a temporary folder inside ``out``, then move its complete files in."""
-    with tempfile.TemporaryDirectory(dir=out) as tmp:
-        written = writer(Path(tmp))
-        for path in written:
-            shutil.move(str(path), out / path.name)
-    return [out / path.name for path in written]
-
-
-def _progress(label: str, unit: str) -> Progress:
-    return Progress(
-        TextColumn(f"[bold]{label}"),
-        BarColumn(),
-        TextColumn(f"{{task.completed}}/{{task.total}} {unit}"),
-        TextColumn("{task.fields[status]}"),
-        TimeRemainingColumn(),
-        console=stderr,
-        transient=True,
-    )
+    click.echo(f"skillsim: {label}: 0/{total} {unit}", err=True)
+    yield update
 
 
 def _synthetic_trials(
@@ -346,13 +378,12 @@ def _synthetic_trials(
     out = {}
     for split, count in sizes.items():
         config = cohort.CohortConfig(subjects_per_class=count, seed=seed, split=split)
-        with _progress(f"simulating {split} cohort", "trials") as bar:
-            job = bar.add_task(split, total=cohort.n_trials(config), status="")
+        with _progress(f"simulating {split} cohort", "trials", cohort.n_trials(config)) as update:
             trials = cohort.generate(
                 config,
                 workers=workers,
                 use_cache=use_cache,
-                progress=lambda done, _, job=job: bar.update(job, completed=done),
+                progress=lambda done, _, update=update: update(done),
             )
         out[split] = (config, trials)
     return out
@@ -436,17 +467,16 @@ def train(
         raise SkillsimError(f"--out {out}: is a file; expected a folder")
     if not out.parent.is_dir():
         raise SkillsimError(f"--out {out}: folder {out.parent} does not exist")
-    check_writable(out / "skillnet.safetensors" if out.is_dir() else out, "--out")
+    check_folder(out)
     config = training.TrainConfig(seed=seed, **({"epochs": epochs} if epochs else {}))
     window = SkillNetConfig().window
 
     def fit(train_trials: list, val_trials: list, label: str, disjoint_by: str = "subject"):
-        with _progress(f"training {label}", "epochs") as bar:
-            job = bar.add_task("train", total=config.epochs, status="")
+        with _progress(f"training {label}", "epochs", config.epochs) as update:
 
             def show(epoch: int, total: int, figures: dict[str, float]) -> None:
                 status = f"val loss {figures['val_loss']:.3f} acc {figures['val_accuracy']:.3f}"
-                bar.update(job, completed=epoch, status=status)
+                update(epoch, status)
 
             return training.train(
                 train_trials, val_trials, config=config, progress=show, disjoint_by=disjoint_by
@@ -500,8 +530,10 @@ def train(
         "history": dataclasses.asdict(history),
         "command": "skillsim " + " ".join(sys.argv[1:]),
     }
-    out.mkdir(exist_ok=True)
-    weights, info = training.save_checkpoint(model, out / "skillnet.safetensors", meta)
+    with interrupts.held():
+        weights, info = write_folder(
+            out, lambda folder: list(training.save_checkpoint(model, folder / "skillnet", meta))
+        )
     table = Table(title="SkillNet held-out accuracy")
     for column in ("evaluation", "classifier", "window acc.", "subject acc.", "windows"):
         table.add_column(column)
@@ -544,7 +576,12 @@ def _load_weights(path: Path | None):
     show_default=True,
     help="Samples between window starts (600: back-to-back 20 s windows).",
 )
-@click.option("--json", "json_path", type=click.Path(path_type=Path), help="Write the result.")
+@click.option(
+    "--json",
+    "json_path",
+    type=click.Path(path_type=Path, allow_dash=True),
+    help="Write the result ('-': standard output).",
+)
 def assess(
     file: Path | None,
     scenario: str | None,
@@ -560,19 +597,19 @@ def assess(
     from skillsim.skillnet.data import check_positions, read_positions, sliding_windows
     from skillsim.skillnet.train import expert_probability
 
-    if json_path is not None:
-        check_writable(json_path, "--json")
+    if file is not None and scenario is not None:
+        raise SkillsimError("give either FILE or --scenario, not both")
     model, _ = _load_weights(weights)
     window = model.config.window
     if file is not None:
-        if scenario is not None:
-            raise SkillsimError("give either FILE or --scenario, not both")
         positions, source = read_positions(file, window), str(file)
     else:
         scenario = scenario or "squiggly"
         config = trial_config(scenario, hand, seed=seed, duration_s=duration)
-        positions = check_positions(run_session(config).measured, window, f"--scenario {scenario}")
         source = f"simulated {scenario}, {hand} hand, seed {seed}"
+    check_outputs({"--json": json_path}, allow_stdout=("--json",))
+    if file is None:
+        positions = check_positions(run_session(config).measured, window, f"--scenario {scenario}")
     windows = sliding_windows(positions, window, stride)
     probs = expert_probability(model, windows)
     rate = model.config.rate_hz
@@ -593,7 +630,7 @@ def assess(
             str(k + 1), f"{row['start_s']:.1f}", f"{row['end_s']:.1f}", f"{row['expert_prob']:.3f}"
         )
     table.add_row("overall", "", "", f"{overall:.3f}")
-    stdout.print(table)
+    _console(json_path).print(table)
     if json_path is not None:
         result = {"expert_prob": overall, "windows": rows, "source": source}
         write_json(json_path, {**result, "weights": str(weights or "default")})
@@ -614,7 +651,12 @@ def assess(
 )
 @weights_option
 @click.option("--record", type=click.Path(path_type=Path), help="Write N, C, low-pass as .rrd.")
-@click.option("--json", "json_path", type=click.Path(path_type=Path), help="Write the figures.")
+@click.option(
+    "--json",
+    "json_path",
+    type=click.Path(path_type=Path, allow_dash=True),
+    help="Write the figures ('-': standard output).",
+)
 def transfer(
     scenario: str,
     hand: str,
@@ -631,7 +673,6 @@ def transfer(
     from skillsim import mentors
     from skillsim import transfer as transfer_mod
 
-    _check_outputs(record, json_path)
     model, _ = _load_weights(weights)
     window, rate = model.config.window, model.config.rate_hz
     task = scenario_mod.load(scenario)
@@ -641,10 +682,11 @@ def transfer(
             f"--start {start:g}: the window must end within the scenario's "
             f"{task.timing.duration_s:g} s"
         )
-    first = round(start * rate)
-    trainee = run_session(config).measured[first : first + window]
     method_config = PaperTransferConfig() if method == "paper" else SkillTransferConfig()
     engine = transfer_mod.SkillTransfer(model, mentors.load(mentor, window), method_config)
+    _check_outputs(record, json_path)
+    first = round(start * rate)
+    trainee = run_session(config).measured[first : first + window]
     figures = transfer_mod.evaluate(engine, trainee)
     enhanced, lowpassed = figures.pop("enhanced"), figures.pop("lowpassed")
     table = Table(title=f"skill transfer · {method} · {scenario} · {hand} hand · mentor {mentor}")
@@ -660,8 +702,9 @@ def transfer(
         ("ldlj", "LDLJ", "{:.2f}"),
     ):
         table.add_row(label, *(fmt.format(windows[w][key]) for w in ("N", "C", "lowpass")))
-    stdout.print(table)
-    stdout.print(
+    console = _console(json_path)
+    console.print(table)
+    console.print(
         f"skill enhancement {figures['skill_enhancement_pct']:+.1f} points "
         f"(low-pass {figures['lowpass_enhancement_pct']:+.1f}, cutoff "
         f"{figures['lowpass_cutoff_hz']:.2f} Hz) · max deviation "
@@ -676,15 +719,17 @@ def transfer(
         "window_start_s": start,
         "weights": str(weights or "default"),
     }
-    if record is not None:
-        from skillsim import viz
+    with interrupts.held():
+        if record is not None:
+            from skillsim import viz
 
-        viz.record_windows(
-            {"N": trainee, "C": enhanced, "lowpass": lowpassed}, rate, record, resolved
-        )
-        write_json(sidecar(record), resolved)
-    if json_path is not None:
-        write_json(json_path, {**figures, "method": method, "mentor": mentor, "config": resolved})
+            viz.record_windows(
+                {"N": trainee, "C": enhanced, "lowpass": lowpassed}, rate, record, resolved
+            )
+            write_json(sidecar(record), resolved)
+        if json_path is not None:
+            result = {**figures, "method": method, "mentor": mentor, "config": resolved}
+            write_json(json_path, result)
 
 
 @cli.command()
@@ -701,11 +746,12 @@ def reproduce(out: Path, weights: Path | None, **sizes: int) -> None:
     product's: OUT/report.md, OUT/results.json and PNG figures."""
     from skillsim import report
 
-    _output_folder(out)
     model, _ = _load_weights(weights)
     config = report.ReproduceConfig(**sizes, weights=str(weights or ""))
+    check_folder(out)
     results = report.reproduce(model, config, progress=stderr.print)
-    written = _write_folder(out, lambda folder: report.write(results, folder))
+    with interrupts.held():
+        written = write_folder(out, lambda folder: report.write(results, folder))
     stdout.print(report.markdown(results))
     stderr.print(f"written: {', '.join(p.name for p in written)} in {out}")
 
@@ -746,8 +792,6 @@ def compare_command(
     probability and mean/peak force; --out writes results.csv, summary.md and compare.png."""
     from skillsim import compare
 
-    if out is not None:
-        _output_folder(out)
     config = compare.CompareConfig(
         policies=tuple(p.strip() for p in policies.split(",") if p.strip()),
         hands=tuple(h.strip() for h in hands.split(",") if h.strip()),
@@ -758,10 +802,21 @@ def compare_command(
         workers=workers,
         guidance=GuidanceConfig(mentor=mentor),
     )
+    if out is not None:
+        check_folder(out)
     total = len(config.policies) * len(config.hands) * seeds
-    with _progress("comparing", "runs") as bar:
-        job = bar.add_task("compare", total=total, status="")
-        rows = compare.run(config, progress=lambda done, _: bar.update(job, completed=done))
+    try:
+        with _progress("comparing", "runs", total) as update:
+            rows = compare.run(config, progress=lambda done, _: update(done))
+    except SweepInterrupted as exc:
+        partial = exc.results
+        finished = sum(r["status"] != "not run" for r in partial)
+        kept = "nothing written (no --out)"
+        if out is not None:
+            with interrupts.held():
+                write_folder(out, lambda folder: compare.write(partial, config, folder))
+            kept = f"{out / 'results.csv'} keeps them, marked incomplete"
+        raise KeyboardInterrupt(f"{finished} of {total} runs finished; {kept}") from exc.__cause__
     summary = compare.table(rows)
     for hand in config.hands:
         table = Table(
@@ -780,32 +835,43 @@ def compare_command(
             )
         stdout.print(table)
     if out is not None:
-        written = _write_folder(out, lambda folder: compare.write(rows, config, folder))
+        with interrupts.held():
+            written = write_folder(out, lambda folder: compare.write(rows, config, folder))
         stderr.print(f"written: {', '.join(p.name for p in written)} in {out}")
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Console entry point: maps every user error to one line and exit code 2 (a diverged
-    simulation: exit code 1)."""
+    """Console entry point. Every user error ends with one line and exit code 2; a diverged
+    simulation or a failed user policy with exit code 1; Ctrl-C with 130 and SIGTERM with 143
+    (what an interrupted command keeps is in its line). ``SKILLSIM_DEBUG=1`` also prints the
+    traceback."""
     # MuJoCo's own warnings (printed, and logged to MUJOCO_LOG.TXT in the working folder) are
     # read from mjData.warning by the session instead
     mujoco.set_mju_user_warning(lambda message: None)
+    args = sys.argv[1:] if argv is None else list(argv)
     try:
-        cli.main(args=argv, prog_name="skillsim", standalone_mode=False)
+        with interrupts.sigterm_raises(), cli.make_context("skillsim", args) as ctx:
+            cli.invoke(ctx)
     except click.exceptions.Exit as exc:
         sys.exit(exc.exit_code)
-    except click.Abort:
-        stderr.print("skillsim: aborted")
-        sys.exit(130)
     except click.ClickException as exc:
-        click.echo(f"skillsim: error: {exc.format_message()}", err=True)
-        sys.exit(2)
-    except SimulationDiverged as exc:
-        click.echo(f"skillsim: error: {exc}", err=True)
-        sys.exit(1)
+        _fail(f"error: {exc.format_message()}", 2, exc)
+    except SimulationDiverged as exc:  # a PolicyFailed too
+        _fail(f"error: {exc}", 1, exc)
     except SkillsimError as exc:
-        click.echo(f"skillsim: error: {exc}", err=True)
-        sys.exit(2)
-    except KeyboardInterrupt:
-        stderr.print("skillsim: interrupted; no output written")
-        sys.exit(130)
+        _fail(f"error: {exc}", 2, exc)
+    except KeyboardInterrupt as exc:  # Ctrl-C, SIGTERM (Terminated), RunInterrupted, ...
+        cause = exc.__cause__ if isinstance(exc.__cause__, KeyboardInterrupt) else exc
+        if sys.stderr.isatty():
+            click.echo(err=True)  # end the terminal's ^C line
+        message = f"interrupted by {interrupts.signal_name(cause)}: {str(exc) or 'nothing written'}"
+        _fail(message, interrupts.exit_code(cause), exc)
+
+
+def _fail(message: str, code: int, exc: BaseException) -> None:
+    """Print ``skillsim: message`` (after the traceback under SKILLSIM_DEBUG=1) and exit with
+    ``code``."""
+    if os.environ.get("SKILLSIM_DEBUG", "") not in ("", "0"):
+        traceback.print_exception(exc)
+    click.echo(f"skillsim: {message}", err=True)
+    sys.exit(code)

@@ -35,7 +35,6 @@ import json
 import os
 import zipfile
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Literal
 
@@ -43,6 +42,8 @@ import numpy as np
 
 from skillsim import scenario
 from skillsim.config import HandProfile, require, to_dict
+from skillsim.jobs import map_jobs
+from skillsim.outputs import atomic
 from skillsim.resources import model_path, scenarios_dir
 from skillsim.session import Session, SessionConfig
 from skillsim.skillnet.data import Trial
@@ -239,23 +240,11 @@ def generate(
             positions = None  # a damaged cache file: simulate again and overwrite it
     if positions is None:
         jobs = [(hand, task, config.trial_s, seed) for _, task, _, hand, seed in plan]
-        positions = []
-        if workers > 1:
-            with ProcessPoolExecutor(max_workers=workers) as pool:
-                for done in pool.map(_run_job, jobs, chunksize=4):
-                    positions.append(done)
-                    if progress:
-                        progress(len(positions), len(jobs))
-        else:
-            for job in jobs:
-                positions.append(_run_job(job))
-                if progress:
-                    progress(len(positions), len(jobs))
+        positions = map_jobs(_run_job, jobs, workers, progress, chunksize=4)
         if use_cache:
             path.parent.mkdir(parents=True, exist_ok=True)
-            tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")
-            np.savez_compressed(tmp, **{f"trial_{i}": p for i, p in enumerate(positions)})
-            os.replace(tmp, path)
+            with atomic(path) as tmp, tmp.open("wb") as fh:
+                np.savez_compressed(fh, **{f"trial_{i}": p for i, p in enumerate(positions)})
     return [
         Trial(
             positions=p.astype(float),

@@ -13,7 +13,6 @@ import functools
 import math
 import os
 from collections.abc import Callable, Hashable
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -23,6 +22,7 @@ import torch
 from skillsim import scenario as scenario_mod
 from skillsim.config import ConfigError, GuidanceConfig
 from skillsim.guidance import load_skillnet
+from skillsim.jobs import SweepInterrupted, map_jobs
 from skillsim.session import (
     Session,
     SimulationDiverged,
@@ -104,7 +104,8 @@ def trial(
     duration_s: float | None = None,
 ) -> dict[str, Any]:
     """One run: ``MEASURES`` (SkillNet's expert probability is the mean over the executed
-    trajectory's 20 s windows, None if shorter), ``mean_eps`` and the divergence message."""
+    trajectory's 20 s windows, None if shorter), ``mean_eps``, the divergence message and the
+    ``status`` ("done" or "diverged")."""
     torch.set_num_threads(1)
     config = trial_config(
         task,
@@ -129,6 +130,7 @@ def trial(
         "policy": policy,
         "hand": hand,
         "seed": seed,
+        "status": "done" if diverged is None else "diverged",
         "diverged": diverged,
         "mean_eps": figures["mean_eps"],
         **{key: figures[key] for key in MEASURES},
@@ -142,38 +144,29 @@ def _trial_job(job: tuple) -> dict[str, Any]:
 def run(
     config: CompareConfig, progress: Callable[[int, int], None] | None = None
 ) -> list[dict[str, Any]]:
-    """Every policy x hand x seed of ``config``, in ``config.workers`` processes."""
+    """Every policy x hand x seed of ``config``, in ``config.workers`` processes. On an
+    interrupt, raises :class:`SweepInterrupted` whose ``results`` are the rows of every planned
+    run: those that finished, and the others with status "not run" and no figures."""
     jobs = [
         (policy, config.guidance, config.scenario, hand, config.first_seed + s, config.duration_s)
         for policy in config.policies
         for hand in config.hands
         for s in range(config.seeds)
     ]
-    return map_jobs(_trial_job, jobs, config.workers, progress)
+    try:
+        return map_jobs(_trial_job, jobs, config.workers, progress)
+    except SweepInterrupted as exc:
+        exc.results = [
+            row if row is not None else not_run(policy, hand, seed)
+            for row, (policy, _, _, hand, seed, _) in zip(exc.results, jobs, strict=True)
+        ]
+        raise
 
 
-def map_jobs(
-    function: Callable[[Any], Any],
-    jobs: list,
-    workers: int,
-    progress: Callable[[int, int], None] | None = None,
-) -> list:
-    """``function`` of every job, in order, in ``workers`` processes (in this one if 1);
-    ``progress(done, total)`` after each."""
-    results: list = []
-    if workers > 1:
-        with ProcessPoolExecutor(workers) as pool:
-            outputs = pool.map(function, jobs)
-            for output in outputs:
-                results.append(output)
-                if progress is not None:
-                    progress(len(results), len(jobs))
-        return results
-    for job in jobs:
-        results.append(function(job))
-        if progress is not None:
-            progress(len(results), len(jobs))
-    return results
+def not_run(policy: str, hand: str, seed: int) -> dict[str, Any]:
+    """The row of a run that an interrupt kept from running."""
+    empty = dict.fromkeys(("diverged", "mean_eps", *MEASURES))
+    return {"policy": policy, "hand": hand, "seed": seed, "status": "not run", **empty}
 
 
 def table(
@@ -182,8 +175,10 @@ def table(
     measures: tuple[str, ...] = MEASURES,
 ) -> dict[Hashable, dict[str, Any]]:
     """``group(row)`` (default (policy, hand)) -> runs, diverged and (mean, std) of each of
-    ``measures`` over the runs that did not diverge (std with ddof = 1; NaN for one run)."""
+    ``measures`` over the runs that did not diverge (std with ddof = 1; NaN for one run).
+    Rows of runs that did not run (an interrupted sweep) are not counted."""
     out: dict[Hashable, dict[str, Any]] = {}
+    rows = [r for r in rows if r.get("status") != "not run"]
     for key in dict.fromkeys(group(r) for r in rows):
         mine = [r for r in rows if group(r) == key]
         ok = [r for r in mine if r["diverged"] is None]
@@ -198,11 +193,22 @@ def table(
 
 
 def markdown(rows: list[dict[str, Any]], config: CompareConfig) -> str:
-    """The summary table (mean ± std per policy and hand) as markdown."""
+    """The summary table (mean ± std per policy and hand) as markdown; an interrupted sweep's
+    table says so first."""
+    missing = sum(r.get("status") == "not run" for r in rows)
     lines = [
         f"# skillsim compare · {config.scenario} · seeds {config.first_seed}-"
         f"{config.first_seed + config.seeds - 1} (paired across policies)",
         "",
+        *(
+            [
+                f"**Incomplete**: interrupted with {len(rows) - missing} of {len(rows)} runs "
+                "finished; the others are rows with status `not run` in results.csv.",
+                "",
+            ]
+            if missing
+            else []
+        ),
         "| policy | hand | runs | diverged | " + " | ".join(LABELS[m] for m in MEASURES) + " |",
         "|---|---|---|---|" + "---|" * len(MEASURES),
     ]
@@ -230,7 +236,7 @@ def pyplot():
 def write(rows: list[dict[str, Any]], config: CompareConfig, out: Path) -> list[Path]:
     """``results.csv``, ``summary.md`` and ``compare.png`` in the folder ``out``."""
     out.mkdir(parents=True, exist_ok=True)
-    fields = ["policy", "hand", "seed", "diverged", "mean_eps", *MEASURES]
+    fields = ["policy", "hand", "seed", "status", "diverged", "mean_eps", *MEASURES]
     with (out / "results.csv").open("w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=fields)
         writer.writeheader()
@@ -239,6 +245,8 @@ def write(rows: list[dict[str, Any]], config: CompareConfig, out: Path) -> list[
     plt = pyplot()
     summary_table = table(rows)
     keys = list(summary_table)
+    if not keys:  # interrupted before any run finished: no figure to draw
+        return [out / "results.csv", out / "summary.md"]
     shown = ("tracking_rmse_mm", "path_rmse_mm", "tremor_energy", "expert_prob", "mean_force_n")
     fig, axes = plt.subplots(1, len(shown), figsize=(4 * len(shown), 4))
     for ax, measure in zip(axes, shown, strict=True):

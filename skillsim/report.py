@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import dataclasses
 import itertools
-import json
 import math
 from pathlib import Path
 from typing import Any
@@ -30,6 +29,8 @@ import numpy as np
 
 from skillsim import cohort, compare, mentors, trainee
 from skillsim.config import GuidanceConfig, PaperTransferConfig, SkillTransferConfig
+from skillsim.jobs import map_jobs
+from skillsim.outputs import to_json
 from skillsim.skillnet.data import sliding_windows
 from skillsim.skillnet.train import expert_probability
 from skillsim.transfer import SkillTransfer, evaluate
@@ -250,7 +251,7 @@ def closed_loop_experiment(config: ReproduceConfig) -> dict[str, Any]:
         for label, (policy, guidance) in closed_loop_policies(config.weights).items()
         for s in range(config.seeds)
     ]
-    runs = compare.map_jobs(closed_loop_run, jobs, config.workers)
+    runs = map_jobs(closed_loop_run, jobs, config.workers)
     base = {r["seed"]: r for r in runs if r["label"] == "none"}
     for run in runs:  # paired changes against the unguided run of the same seed, %
         for key in ("tremor_energy", "tracking_rmse_mm"):
@@ -475,6 +476,6 @@ def figures(results: dict[str, Any], out: Path) -> list[Path]:
 def write(results: dict[str, Any], out: Path) -> list[Path]:
     """Write ``results.json``, ``report.md`` and the figures into the folder ``out``."""
     out.mkdir(parents=True, exist_ok=True)
-    (out / "results.json").write_text(json.dumps(results, indent=2, default=float) + "\n")
+    (out / "results.json").write_text(to_json(results))
     (out / "report.md").write_text(markdown(results))
     return [out / "results.json", out / "report.md", *figures(results, out)]

@@ -16,8 +16,11 @@ from __future__ import annotations
 
 import dataclasses
 import importlib
+import inspect
 import math
+import sysconfig
 import time
+import traceback
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -48,8 +51,8 @@ MAX_TRACKING_ERROR_M = 0.15
 #: loop counts as unstable (a stable guidance injects millijoules)
 MAX_INJECTED_ENERGY_J = 0.25
 ENERGY_WINDOW_S = 1.0
-#: ApEn of a shorter trace is not reported (None)
-MIN_APEN_SAMPLES = 30
+#: tremor, noise and ApEn of a trace this short or shorter are not reported (None)
+MIN_SPECTRAL_SAMPLES = 30
 #: vertices of the densely sampled path for ``path_rmse_mm`` (0.1 mm apart on a 0.4 m path)
 PATH_POINTS = 4000
 
@@ -58,6 +61,20 @@ class SimulationDiverged(SkillsimError):
     """The loop went unstable (non-finite state, MuJoCo's bad-acceleration warning, a joint
     above ``MAX_JOINT_SPEED`` or the stylus ``MAX_TRACKING_ERROR_M`` off the target);
     ``trace`` holds the samples so far."""
+
+    def __init__(self, message: str, trace: Trace) -> None:
+        super().__init__(message)
+        self.trace = trace
+
+
+class PolicyFailed(SimulationDiverged):
+    """A user's policy raised an exception: the run stops as if it had diverged, with the
+    samples so far in ``trace``; the exception is ``__cause__``."""
+
+
+class RunInterrupted(KeyboardInterrupt):
+    """Ctrl-C (or SIGTERM, see :mod:`skillsim.interrupts`) stopped :meth:`Session.run`;
+    ``trace`` holds the complete samples so far and ``__cause__`` is the interrupt."""
 
     def __init__(self, message: str, trace: Trace) -> None:
         super().__init__(message)
@@ -202,6 +219,13 @@ def policy_factory(name: str) -> Callable[[GuidanceConfig], GuidancePolicy]:
                     raise ConfigError(
                         f"guidance {name!r}: its class must take the GuidanceConfig ({exc})"
                     ) from None
+                except SkillsimError:
+                    raise
+                except Exception as exc:
+                    raise ConfigError(
+                        f"guidance {name!r}: building it raised {type(exc).__name__}: {exc} "
+                        f"at {user_frame(exc, target)}"
+                    ) from exc
 
             return build
         if callable(target):
@@ -308,12 +332,16 @@ def summary(trace: Trace) -> dict[str, Any]:
     """The run's headline figures (mm at this edge; energies are band RMS in mm).
     ``tracking_rmse_mm`` is against the moving target point, ``path_rmse_mm`` against the
     closest point of the path (what a virtual fixture corrects). ``mean_eps`` and
-    ``max_deviation_mm`` are over the guided samples (None without guidance)."""
+    ``max_deviation_mm`` are over the guided samples (None without guidance). A trace of an
+    early stop may be short or empty: what it cannot give is None (tremor, noise and ApEn
+    need more than ``MIN_SPECTRAL_SAMPLES`` samples)."""
     cfg = trace.config
     force = np.linalg.norm(trace.device_force, axis=1)
     guided = np.isfinite(trace.eps)
     path = cfg.scenario.path_points(PATH_POINTS)
-    sim_seconds = len(trace.time) * cfg.sim.sample_dt
+    count = len(trace.time)
+    sim_seconds = count * cfg.sim.sample_dt
+    spectral = count > MIN_SPECTRAL_SAMPLES
     return {
         "scenario": cfg.scenario.name,
         "hand": cfg.hand_name,
@@ -322,12 +350,19 @@ def summary(trace: Trace) -> dict[str, Any]:
         "sim_seconds": sim_seconds,
         "wall_seconds": trace.wall_seconds,
         "realtime_factor": sim_seconds / trace.wall_seconds if trace.wall_seconds > 0 else None,
-        "tracking_rmse_mm": 1e3 * metrics.rmse(trace.measured, trace.target),
+        "samples": count,
+        "tracking_rmse_mm": 1e3 * metrics.rmse(trace.measured, trace.target) if count else None,
         "path_rmse_mm": 1e3
-        * float(np.sqrt(np.mean(metrics.path_distance(trace.measured, path) ** 2))),
-        "tremor_energy": 1e3 * metrics.tremor_energy(trace.measured, trace.rate_hz),
-        "noise_energy": 1e3 * metrics.noise_energy(trace.measured, trace.rate_hz),
-        "apen": metrics.apen_3d(trace.measured) if len(trace.time) > MIN_APEN_SAMPLES else None,
+        * float(np.sqrt(np.mean(metrics.path_distance(trace.measured, path) ** 2)))
+        if count
+        else None,
+        "tremor_energy": 1e3 * metrics.tremor_energy(trace.measured, trace.rate_hz)
+        if spectral
+        else None,
+        "noise_energy": 1e3 * metrics.noise_energy(trace.measured, trace.rate_hz)
+        if spectral
+        else None,
+        "apen": metrics.apen_3d(trace.measured) if spectral else None,
         "mean_force_n": float(force.mean()) if force.size else 0.0,
         "peak_force_n": trace.peak_force_n,
         "guided_fraction": float(guided.mean()) if guided.size else 0.0,
@@ -419,18 +454,32 @@ class Session:
         """Simulate the whole trial; ``progress(done, total)`` is called every 30 samples."""
         n = self.config.n_samples
         self.start()
-        for i in range(n):
-            observation = self.observe(i)
-            try:
-                command = self.policy.command(observation)
-            except FloatingPointError as exc:
-                raise self._diverged(i, str(exc)) from None
-            self.advance(i, command)
-            if progress is not None and (i + 1) % 30 == 0:
-                progress(i + 1, n)
+        done = 0
+        try:
+            for i in range(n):
+                self.advance(i, self.policy_command(self.observe(i)))
+                done = i + 1
+                if progress is not None and done % 30 == 0:
+                    progress(done, n)
+        except KeyboardInterrupt as exc:
+            raise RunInterrupted(
+                f"interrupted at t = {done * self.config.sim.sample_dt:.3f} s; "
+                f"the {done} samples before it are kept",
+                self.finish(done),
+            ) from exc
         if progress is not None:
             progress(n, n)
         return self.finish()
+
+    def policy_command(self, observation: Observation) -> ServoCommand:
+        """The policy's command for ``observation``; a floating-point failure, or any
+        exception raised in a user's policy, stops the run with the samples so far."""
+        try:
+            return self.policy.command(observation)
+        except FloatingPointError as exc:
+            raise self._diverged(observation.index, str(exc)) from None
+        except Exception as exc:
+            raise self._policy_failed(observation.index, exc) from exc
 
     def start(self) -> Trace:
         """Begin the trial: the empty trace, the policy's reset. Then, for every sample ``i``,
@@ -455,8 +504,11 @@ class Session:
             deviation=np.full(n, np.nan),
             device_energy=np.zeros(n),
         )
-        self.policy.reset(self)
         self._started = time.perf_counter()
+        try:
+            self.policy.reset(self)
+        except Exception as exc:
+            raise self._policy_failed(0, exc) from exc
         self._peak = 0.0
         self._device_active = True  # motor torques may be non-zero
         return self.trace
@@ -497,18 +549,19 @@ class Session:
             self._device_active = True
             total = np.zeros(3)
             energy = 0.0
-            for k in range(steps):
-                mujoco.mj_step1(m, d)  # positions and velocities of this step, fresh
-                force = self._servo(command, d.time)
-                try:
-                    applied = self.device.apply_force(force)
-                except FloatingPointError as exc:
-                    raise self._diverged(i, str(exc)) from None
-                total += applied
-                energy += float(applied @ self._velocity) * sim_dt
-                self._peak = max(self._peak, math.sqrt(float(applied @ applied)))
-                hand_ctrl[:] = hand[k]
-                mujoco.mj_step2(m, d)
+            try:
+                for k in range(steps):
+                    mujoco.mj_step1(m, d)  # positions and velocities of this step, fresh
+                    applied = self.device.apply_force(self._servo(command, d.time))
+                    total += applied
+                    energy += float(applied @ self._velocity) * sim_dt
+                    self._peak = max(self._peak, math.sqrt(float(applied @ applied)))
+                    hand_ctrl[:] = hand[k]
+                    mujoco.mj_step2(m, d)
+            except FloatingPointError as exc:
+                raise self._diverged(i, str(exc)) from None
+            except Exception as exc:
+                raise self._policy_failed(i, exc) from exc
             trace.device_force[i] = total / steps
             trace.device_energy[i] = energy
             first = max(0, i + 1 - self._energy_window)
@@ -550,6 +603,25 @@ class Session:
             self.finish(index + 1),
         )
 
+    def _policy_failed(self, index: int, exc: Exception) -> PolicyFailed:
+        """The error for an exception ``exc`` raised in a user's policy at sample ``index``:
+        one line with the policy, the exception and the user's file:line. An exception that
+        did not come from a user's policy is re-raised as it is (a bug of ours)."""
+        if not is_user_policy(self.config.guidance):
+            raise exc
+        if isinstance(exc, SkillsimError):  # our check of what the policy returned
+            reason = str(exc)
+        else:
+            source = getattr(self.policy, "function", type(self.policy))
+            reason = f"{type(exc).__name__}: {exc} at {user_frame(exc, source)}"
+        count = min(index, self.config.n_samples)
+        return PolicyFailed(
+            f"guidance {self.config.guidance!r} failed at t = "
+            f"{count * self.config.sim.sample_dt:.3f} s ({reason}); "
+            f"the {count} samples before it are kept",
+            self.finish(count),
+        )
+
     def _servo(self, command: ServoCommand, t: float) -> np.ndarray:
         """The servo law at one physics step: command evaluated on the encoder, (3,) N."""
         encoder = self.device.read_encoder()
@@ -570,6 +642,30 @@ class Session:
         if self.policy.servo_rate:
             force = force + self.policy.servo_force(encoder, self._velocity, t)
         return force
+
+
+def user_frame(exc: BaseException, source: object) -> str:
+    """``file:line`` of the user's code where ``exc`` was raised: the deepest frame in the
+    file that defines ``source`` (the policy's class or function), else the deepest outside
+    skillsim, the standard library and installed packages, else the deepest outside
+    skillsim."""
+    frames = traceback.extract_tb(exc.__traceback__)
+    try:
+        own = inspect.getsourcefile(source)  # type: ignore[arg-type]
+    except TypeError:
+        own = None
+    ours = str(Path(__file__).resolve().parent)
+    libraries = {sysconfig.get_paths()[k] for k in ("stdlib", "purelib", "platlib")}
+    tests = (
+        lambda f: own is not None and f.filename == own,
+        lambda f: not f.filename.startswith((ours, *libraries)),
+        lambda f: not f.filename.startswith(ours),
+    )
+    for test in tests:
+        chosen = [f for f in frames if test(f)]
+        if chosen:
+            return f"{chosen[-1].filename}:{chosen[-1].lineno}"
+    return "unknown location" if not frames else f"{frames[-1].filename}:{frames[-1].lineno}"
 
 
 def run(config: SessionConfig, progress: Callable[[int, int], None] | None = None) -> Trace:

@@ -30,7 +30,7 @@ import rerun.blueprint as rrb
 
 from skillsim.config import DeviceConfig
 from skillsim.device import Device, load_spec
-from skillsim.outputs import atomic
+from skillsim.outputs import write_bytes
 from skillsim.session import Trace
 
 ARROW_M_PER_N = 0.01
@@ -117,37 +117,49 @@ def record_windows(
     """Write named windows (T, 3) m (e.g. N, C and the low-pass reference of one transfer) as a
     Rerun recording: a 3-D line strip each and their x, y, z in mm over time."""
     colors = [[230, 80, 60], [60, 220, 220], [240, 200, 60], [90, 200, 90]]
-    with atomic(path) as tmp:
-        rec = rr.RecordingStream("skillsim-transfer")
-        rec.save(tmp)
-        rec.log("config", rr.TextDocument(json.dumps(config, indent=2)), static=True)
-        rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        for k, (name, window) in enumerate(windows.items()):
-            color = colors[k % len(colors)]
-            rec.log(
-                f"world/{name}",
-                rr.LineStrips3D([window], radii=[0.0002], colors=[color]),
-                static=True,
-            )
-            times = rr.TimeColumn("sim_time", duration=np.arange(len(window)) / rate_hz)
-            entity = f"plots/{name}_mm"
-            rec.log(entity, rr.SeriesLines(names=["x", "y", "z"]), static=True)
-            rec.send_columns(
-                entity, indexes=[times], columns=rr.Scalars.columns(scalars=1e3 * window)
-            )
-        rec.flush()
-        rec.disconnect()
+    rec, stream = _recording("skillsim-transfer")
+    rec.log("config", rr.TextDocument(json.dumps(config, indent=2)), static=True)
+    rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    for k, (name, window) in enumerate(windows.items()):
+        color = colors[k % len(colors)]
+        rec.log(
+            f"world/{name}",
+            rr.LineStrips3D([window], radii=[0.0002], colors=[color]),
+            static=True,
+        )
+        times = rr.TimeColumn("sim_time", duration=np.arange(len(window)) / rate_hz)
+        entity = f"plots/{name}_mm"
+        rec.log(entity, rr.SeriesLines(names=["x", "y", "z"]), static=True)
+        rec.send_columns(entity, indexes=[times], columns=rr.Scalars.columns(scalars=1e3 * window))
+    _save(rec, stream, path)
 
 
 def record(trace: Trace, path: Path, config: dict[str, Any]) -> None:
     """Write ``trace`` as a Rerun recording to ``path`` (atomically) with the resolved
     ``config`` embedded as a text document."""
-    with atomic(path) as tmp:
-        rec = rr.RecordingStream("skillsim")
-        rec.save(tmp, default_blueprint=blueprint())
-        _log_trace(rec, trace, config)
-        rec.flush()
-        rec.disconnect()
+    rec, stream = _recording("skillsim", blueprint())
+    _log_trace(rec, trace, config)
+    _save(rec, stream, path)
+
+
+def _recording(
+    application_id: str, default_blueprint: rrb.Blueprint | None = None
+) -> tuple[rr.RecordingStream, rr.BinaryStream]:
+    """A recording that logs into memory. Rerun's own file sink is not used: on a full disk
+    it only logs the error and its flush never returns, so the bytes are written by
+    :func:`skillsim.outputs.write_bytes`, which reports such errors."""
+    rec = rr.RecordingStream(application_id)
+    stream = rec.binary_stream()
+    if default_blueprint is not None:
+        rec.send_blueprint(default_blueprint, make_active=False, make_default=True)
+    return rec, stream
+
+
+def _save(rec: rr.RecordingStream, stream: rr.BinaryStream, path: Path) -> None:
+    """Write everything logged to ``rec`` as one ``.rrd`` file at ``path``."""
+    data = stream.read(flush=True) or b""
+    rec.disconnect()
+    write_bytes(path, data)
 
 
 def _log_trace(rec: rr.RecordingStream, trace: Trace, config: dict[str, Any]) -> None:

@@ -11,7 +11,7 @@ import pytest
 from skillsim import session as session_mod
 from skillsim.config import ConfigError, GuidanceConfig
 from skillsim.guidance import bandpass_coefficients
-from skillsim.session import GuidancePolicy, Session, policy_factory, summary
+from skillsim.session import GuidancePolicy, PolicyFailed, Session, policy_factory, summary
 from tests.conftest import session_config
 from tests.test_cli import run_cli
 
@@ -153,7 +153,6 @@ class NoConfig(GuidancePolicy):
 @pytest.mark.parametrize(
     ("name", "message"),
     [
-        ("tests.test_policies:returns_text", "not 3 forces"),
         ("tests.test_policies:NoConfig", "must take the GuidanceConfig"),
         (":nothing", "cannot load"),
     ],
@@ -161,6 +160,12 @@ class NoConfig(GuidancePolicy):
 def test_broken_user_policies_are_one_line_errors(name, message):
     with pytest.raises(ConfigError, match=message):
         Session(session_config(duration=1.0, guidance=name)).run()
+
+
+def test_a_user_policy_returning_no_force_stops_the_run_like_a_divergence():
+    with pytest.raises(PolicyFailed, match="returned 'up', not 3 forces") as caught:
+        Session(session_config(duration=1.0, guidance="tests.test_policies:returns_text")).run()
+    assert len(caught.value.trace.time) == 0
 
 
 def test_a_session_runs_once():

@@ -252,10 +252,7 @@ class GuidanceEnv(gym.Env):
             return impedance_command(self._observation.encoder_history[-1], action)
         if self.config.guidance == "none":
             return ForceCommand(action)
-        try:
-            base = session.policy.command(self._observation)
-        except FloatingPointError as exc:
-            raise SimulationDiverged(str(exc), session.finish(self._index)) from None
+        base = session.policy_command(self._observation)
         if isinstance(base, ForceCommand):
             return ForceCommand(base.force + action)
         return dataclasses.replace(base, force=action)

@@ -26,6 +26,12 @@ AXIS_PERMUTATIONS: tuple[tuple[int, int, int], ...] = tuple(itertools.permutatio
 #: 58-76 slave right; each block xyz(3), rotation(9), linear velocity(3), angular velocity(3),
 #: gripper(1). Default: the master right tool tip position, columns 20-22 (one-based).
 JIGSAWS_COLUMNS = 76
+#: positions (m) further than this from the device on any axis are rejected: the Phantom's
+#: workspace is 0.38 m across, and a file in mm or with a bad row lands far outside
+MAX_POSITION_M = 1.0
+#: the fastest step between samples a hand on the device can make, m/s (fast surgical hand
+#: motions reach about 1 m/s; a file at the wrong rate or with a glitch exceeds this)
+MAX_SPEED_M_S = 10.0
 JIGSAWS_DEFAULT_XYZ = (20, 21, 22)
 JIGSAWS_SKILLS = {"E": EXPERT, "N": NOVICE}  # intermediates ("I") are dropped
 
@@ -47,8 +53,12 @@ class Trial:
     rate_hz: float = 30.0
 
 
-def check_positions(positions: np.ndarray, window: int, source: str) -> np.ndarray:
-    """Validate a (T, 3) position array (m) long enough for one window; returns float64."""
+def check_positions(
+    positions: np.ndarray, window: int, source: str, rate_hz: float = 30.0
+) -> np.ndarray:
+    """Validate a (T, 3) position array (m, sampled at ``rate_hz``) long enough for one
+    window and physically possible (within ``MAX_POSITION_M`` of the device on every axis,
+    never faster than ``MAX_SPEED_M_S``); returns float64."""
     positions = np.asarray(positions)
     if positions.ndim != 2 or positions.shape[1] != 3:
         raise DataError(f"{source}: expected T x 3 positions (x, y, z in m), got {positions.shape}")
@@ -58,6 +68,20 @@ def check_positions(positions: np.ndarray, window: int, source: str) -> np.ndarr
     if not np.isfinite(positions).all():
         row = int(np.argmin(np.isfinite(positions).all(axis=1)))
         raise DataError(f"{source}: row {row + 1} is not finite (NaN or inf)")
+    far = np.abs(positions) > MAX_POSITION_M
+    if far.any():
+        row = int(np.argmax(far.any(axis=1)))
+        raise DataError(
+            f"{source}: row {row + 1} is {positions[row].tolist()} m, outside the "
+            f"±{MAX_POSITION_M:g} m around the device that positions in m can take"
+        )
+    speed = np.linalg.norm(np.diff(positions, axis=0), axis=1) * rate_hz
+    if (speed > MAX_SPEED_M_S).any():
+        row = int(np.argmax(speed > MAX_SPEED_M_S))
+        raise DataError(
+            f"{source}: rows {row + 1} to {row + 2} move {speed[row]:.3g} m/s; a hand on the "
+            f"device moves at most {MAX_SPEED_M_S:g} m/s (positions in m at {rate_hz:g} Hz?)"
+        )
     if positions.shape[0] < window:
         raise DataError(
             f"{source}: {positions.shape[0]} samples; expected at least {window} "

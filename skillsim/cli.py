@@ -686,7 +686,9 @@ def transfer(
     engine = transfer_mod.SkillTransfer(model, mentors.load(mentor, window), method_config)
     _check_outputs(record, json_path)
     first = round(start * rate)
-    trainee = run_session(config).measured[first : first + window]
+    with _progress("simulating the trainee", "samples", config.n_samples) as update:
+        trace = run_session(config, progress=lambda done, _: update(done))
+    trainee = trace.measured[first : first + window]
     figures = transfer_mod.evaluate(engine, trainee)
     enhanced, lowpassed = figures.pop("enhanced"), figures.pop("lowpassed")
     table = Table(title=f"skill transfer · {method} · {scenario} · {hand} hand · mentor {mentor}")

@@ -23,6 +23,7 @@ from skillsim import scenario as scenario_mod
 from skillsim.config import ConfigError, GuidanceConfig
 from skillsim.guidance import load_skillnet
 from skillsim.jobs import SweepInterrupted, map_jobs
+from skillsim.outputs import writing
 from skillsim.session import (
     Session,
     SimulationDiverged,
@@ -237,11 +238,12 @@ def write(rows: list[dict[str, Any]], config: CompareConfig, out: Path) -> list[
     """``results.csv``, ``summary.md`` and ``compare.png`` in the folder ``out``."""
     out.mkdir(parents=True, exist_ok=True)
     fields = ["policy", "hand", "seed", "status", "diverged", "mean_eps", *MEASURES]
-    with (out / "results.csv").open("w", newline="") as fh:
+    with writing(out / "results.csv") as path, path.open("w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=fields)
         writer.writeheader()
         writer.writerows(rows)
-    (out / "summary.md").write_text(markdown(rows, config))
+    with writing(out / "summary.md") as path:
+        path.write_text(markdown(rows, config))
     plt = pyplot()
     summary_table = table(rows)
     keys = list(summary_table)
@@ -256,6 +258,7 @@ def write(rows: list[dict[str, Any]], config: CompareConfig, out: Path) -> list[
         ax.set_xticks(range(len(keys)), [f"{p}\n{h}" for p, h in keys], fontsize=7, rotation=45)
         ax.set_title(LABELS[measure])
     fig.tight_layout()
-    fig.savefig(out / "compare.png", dpi=110)
+    with writing(out / "compare.png") as path:
+        fig.savefig(path, dpi=110)
     plt.close(fig)
     return [out / "results.csv", out / "summary.md", out / "compare.png"]

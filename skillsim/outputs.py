@@ -167,6 +167,18 @@ def atomic(path: Path) -> Iterator[Path]:
         tmp.unlink(missing_ok=True)
 
 
+@contextlib.contextmanager
+def writing(path: Path) -> Iterator[Path]:
+    """Yield ``path``; an ``OSError`` raised in the block that names no file is given
+    ``path`` as its file, so that :func:`write_folder` can say which output failed."""
+    try:
+        yield path
+    except OSError as exc:
+        if exc.filename is None:
+            exc.filename = str(path)
+        raise
+
+
 def write_bytes(path: Path, data: bytes) -> None:
     """Write ``data`` to ``path`` (``-``: standard output), whole or not at all."""
     if is_stdout(path):

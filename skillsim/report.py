@@ -30,7 +30,7 @@ import numpy as np
 from skillsim import cohort, compare, mentors, trainee
 from skillsim.config import GuidanceConfig, PaperTransferConfig, SkillTransferConfig
 from skillsim.jobs import map_jobs
-from skillsim.outputs import to_json
+from skillsim.outputs import to_json, writing
 from skillsim.skillnet.data import sliding_windows
 from skillsim.skillnet.train import expert_probability
 from skillsim.transfer import SkillTransfer, evaluate
@@ -392,7 +392,8 @@ def figures(results: dict[str, Any], out: Path) -> list[Path]:
     def save(fig, name: str) -> None:
         fig.tight_layout()
         paths.append(out / name)
-        fig.savefig(paths[-1], dpi=110)
+        with writing(paths[-1]) as path:
+            fig.savefig(path, dpi=110)
         plt.close(fig)
 
     fig, axes = plt.subplots(1, 4, figsize=(16, 4))
@@ -476,6 +477,8 @@ def figures(results: dict[str, Any], out: Path) -> list[Path]:
 def write(results: dict[str, Any], out: Path) -> list[Path]:
     """Write ``results.json``, ``report.md`` and the figures into the folder ``out``."""
     out.mkdir(parents=True, exist_ok=True)
-    (out / "results.json").write_text(to_json(results))
-    (out / "report.md").write_text(markdown(results))
+    with writing(out / "results.json") as path:
+        path.write_text(to_json(results))
+    with writing(out / "report.md") as path:
+        path.write_text(markdown(results))
     return [out / "results.json", out / "report.md", *figures(results, out)]

@@ -31,3 +31,40 @@ def _cohort_cache(tmp_path_factory):
         os.environ.pop("SKILLSIM_CACHE")
     else:
         os.environ["SKILLSIM_CACHE"] = previous
+
+
+def strict_json(path_or_text) -> object:
+    """Parse JSON as strict parsers (jq, JavaScript) do: NaN and Infinity are errors."""
+    import json
+    from pathlib import Path
+
+    text = path_or_text.read_text() if isinstance(path_or_text, Path) else path_or_text
+
+    def reject(constant: str) -> None:
+        raise ValueError(f"not valid JSON: {constant}")
+
+    return json.loads(text, parse_constant=reject)
+
+
+@pytest.fixture
+def full_disk(tmp_path):
+    """A real, tiny tmpfs (256 KiB) with ``free_kib(n)`` to fill it up to n KiB free; skipped
+    where mounting is not allowed (not root)."""
+    import subprocess
+
+    mount = tmp_path / "disk"
+    mount.mkdir()
+    result = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", "size=256k", "tmpfs", str(mount)], capture_output=True
+    )
+    if result.returncode != 0:
+        pytest.skip(f"cannot mount a tmpfs here ({result.stderr.decode().strip()})")
+
+    def free_kib(kib: int):
+        (mount / "filler").write_bytes(b"\0" * ((256 - kib) * 1024))
+        return mount
+
+    try:
+        yield free_kib
+    finally:
+        subprocess.run(["umount", "-l", str(mount)], check=False)

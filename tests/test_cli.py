@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import re
 import shutil
 import subprocess
@@ -15,6 +14,7 @@ import pytest
 from rerun.chunk import RrdReader
 
 from skillsim.cli import main
+from tests.conftest import strict_json
 
 JSON_KEYS = {
     "scenario", "hand", "guidance", "seed", "sim_seconds", "wall_seconds", "realtime_factor",
@@ -41,7 +41,7 @@ def test_run_prints_the_summary_and_writes_json(tmp_path, capsys):
     )  # fmt: skip
     assert code == 0
     assert "tracking RMSE" in out and "real-time factor" in out
-    data = json.loads(path.read_text())
+    data = strict_json(path)
     assert set(data) >= JSON_KEYS
     assert (data["scenario"], data["hand"], data["guidance"], data["seed"]) == (
         "squiggly",
@@ -61,7 +61,7 @@ def test_hand_overrides_from_the_command_line_reach_the_config(tmp_path, capsys)
     args = ["run", "--duration", "2", "--tremor-amp", "0.2", "--tremor-hz", "9", "--noise", "0.02",
             "--delay", "0.1", "--json", str(path)]  # fmt: skip
     assert run_cli(args, capsys)[0] == 0
-    hand = json.loads(path.read_text())["config"]["hand"]
+    hand = strict_json(path)["config"]["hand"]
     assert (hand["tremor_amp_m"], hand["tremor_hz"], hand["noise_amp_m"], hand["delay_s"]) == (
         pytest.approx(2e-4),
         9.0,
@@ -75,7 +75,7 @@ def test_any_hand_parameter_can_be_set_from_the_command_line(tmp_path, capsys):
     args = ["run", "--duration", "2", "--hand-param", "jerk_amp_m=6e-4",
             "--hand-param", "stiffness_n_m=200", "--json", str(path)]  # fmt: skip
     assert run_cli(args, capsys)[0] == 0
-    hand = json.loads(path.read_text())["config"]["hand"]
+    hand = strict_json(path)["config"]["hand"]
     assert (hand["jerk_amp_m"], hand["stiffness_n_m"]) == (6e-4, 200.0)
 
 
@@ -83,7 +83,7 @@ def test_the_resolved_config_is_saved_beside_the_recording(tmp_path, capsys):
     record = tmp_path / "trial.rrd"
     args = ["run", "--duration", "2", "--hand", "left", "--seed", "5", "--record", str(record)]
     assert run_cli(args, capsys)[0] == 0
-    saved = json.loads((tmp_path / "trial.config.json").read_text())
+    saved = strict_json(tmp_path / "trial.config.json")
     assert saved["hand_name"] == "left" and saved["seed"] == 5
     assert saved["scenario"]["path"]["kind"] == "Squiggly"
 
@@ -229,7 +229,7 @@ def test_transfer_prints_n_c_and_lowpass_and_writes_json_and_rrd(tmp_path, capsy
     )  # fmt: skip
     assert code == 0
     assert "low-pass of N" in out and "skill enhancement" in out
-    data = json.loads(path.read_text())
+    data = strict_json(path)
     assert set(data) >= TRANSFER_KEYS
     assert data["max_deviation_mm"] <= 1.0 and data["skill_enhancement_pct"] >= 20
     assert data["tremor_after"] < data["tremor_before"]
@@ -283,7 +283,7 @@ def test_reproduce_writes_report_figures_and_json(tmp_path, capsys):
     names = {p.name for p in out.iterdir()}
     assert {"report.md", "results.json", "fig6bc_transfer.png", "fig6a_hands.png",
             "fig5_mentors.png", "closed_loop.png"} <= names  # fmt: skip
-    results = json.loads((out / "results.json").read_text())
+    results = strict_json(out / "results.json")
     skill = results["transfer"]["skill|left_squiggly"]["summary"]
     assert skill["max_deviation_mm_worst"] <= 1.0 and skill["tremor_and_noise_below_N"] == 1.0
     assert results["hands"]["total"] == 2
@@ -326,6 +326,6 @@ def test_run_takes_a_users_policy(tmp_path, capsys):
         capsys,
     )  # fmt: skip
     assert code == 0
-    data = json.loads(path.read_text())
+    data = strict_json(path)
     assert data["guidance"] == "tests.test_policies:push_up"
     assert data["mean_force_n"] == pytest.approx(0.5, abs=1e-9)

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import json
-
 import numpy as np
 import pytest
 import torch
 
 from skillsim.skillnet.train import DEFAULT_WEIGHTS, load_checkpoint
+from tests.conftest import strict_json
 from tests.test_cli import run_cli
 
 
@@ -41,7 +40,7 @@ def test_train_on_jigsaws_layout_with_louo_writes_a_loadable_checkpoint(tmp_path
     code, stdout, stderr = run_cli(args, capsys)
     assert code == 0, stderr
     assert "reference" in stdout
-    meta = json.loads((out / "skillnet.json").read_text())
+    meta = strict_json(out / "skillnet.json")
     assert [f["fold"] for f in meta["metrics"]["folds"]] == [f"user {u}" for u in "BCDE"]
     assert meta["data"]["split"] == "louo" and meta["data"]["all"]["subjects"] == 4
     assert {"torch", "numpy", "skillsim"} <= set(meta["versions"])
@@ -65,7 +64,7 @@ def test_train_loso_folds_by_repetition(tmp_path, capsys):
         str(out),
     ]
     assert run_cli(args, capsys)[0] == 0
-    meta = json.loads((out / "skillnet.json").read_text())
+    meta = strict_json(out / "skillnet.json")
     # each fold tests on one repetition and validates on the last remaining one
     assert [f["fold"] for f in meta["metrics"]["folds"]] == [f"supertrial {k}" for k in (1, 2, 3)]
 
@@ -109,7 +108,7 @@ def test_train_on_a_small_synthetic_cohort(tmp_path, capsys):
     args = ["train", "--subjects", "4", "--test-subjects", "2", "--epochs", "1", "--out", str(out)]
     code, _, stderr = run_cli(args, capsys)
     assert code == 0, stderr
-    meta = json.loads((out / "skillnet.json").read_text())
+    meta = strict_json(out / "skillnet.json")
     assert meta["data"]["train"]["subjects"] == 8 and meta["data"]["test"]["subjects"] == 4
     assert meta["data"]["train"]["tasks"] == ["circle", "figure8", "needle_passing", "suturing"]
     assert 0.0 <= meta["metrics"]["skillnet"]["window_accuracy"] <= 1.0
@@ -141,7 +140,7 @@ def test_assess_a_simulated_trial_writes_the_documented_json(tmp_path, capsys):
     ]
     code, stdout, _ = run_cli(args, capsys)
     assert code == 0 and "overall" in stdout
-    result = json.loads(path.read_text())
+    result = strict_json(path)
     assert len(result["windows"]) == 2  # back-to-back 20 s windows of a 45 s trial
     assert result["expert_prob"] == pytest.approx(
         np.mean([w["expert_prob"] for w in result["windows"]])
@@ -155,7 +154,7 @@ def test_assess_a_file(tmp_path, capsys):
     path = tmp_path / "out.json"
     args = ["assess", str(tmp_path / "trial.npy"), "--stride", "300", "--json", str(path)]
     assert run_cli(args, capsys)[0] == 0
-    assert len(json.loads(path.read_text())["windows"]) == 2
+    assert len(strict_json(path)["windows"]) == 2
 
 
 @pytest.mark.parametrize(

@@ -22,6 +22,7 @@ from skillsim.skillnet.data import (
 from skillsim.skillnet.model import SkillNet, SkillNetConfig, fft_block
 from skillsim.skillnet.reference import LogisticRegression, features
 from skillsim.skillnet.train import CheckpointError, load_checkpoint, save_checkpoint
+from tests.conftest import strict_json
 
 
 def test_forward_returns_logits_latent_and_the_feature_maps_of_each_block():
@@ -169,7 +170,7 @@ def test_checkpoint_round_trip_and_its_errors(tmp_path):
 
     with pytest.raises(CheckpointError, match="not found"):
         load_checkpoint(tmp_path / "absent.safetensors")
-    document = json.loads(info.read_text())
+    document = strict_json(info)
     document["model"]["latent_dim"] = 16
     info.write_text(json.dumps(document))
     with pytest.raises(CheckpointError, match="shape"):
@@ -215,7 +216,7 @@ def test_checkpoint_mismatches_are_refused(tmp_path, edit, message):
     from safetensors.torch import load_file, save_file
 
     weights, info = save_checkpoint(SkillNet().eval(), tmp_path / "net", {})
-    document, tensors = json.loads(info.read_text()), load_file(str(weights))
+    document, tensors = strict_json(info), load_file(str(weights))
     edit(document, tensors)
     info.write_text(json.dumps(document))
     save_file(tensors, str(weights))

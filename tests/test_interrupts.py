@@ -70,6 +70,17 @@ class Running:
         return code, self.seen
 
 
+def interrupted(args: list[str], cwd: Path, ready: str, sig: signal.Signals) -> str:
+    """Run ``skillsim args``, send ``sig`` once a stderr line matches ``ready``; check the
+    exit code and the one closing line, and return that line."""
+    run = Running(args, cwd)
+    run.wait_for(ready)
+    run.proc.send_signal(sig)
+    code, lines = run.finish()
+    assert code == 128 + sig, lines
+    return last_line(lines, sig.name)
+
+
 def last_line(lines: list[str], signal_name: str) -> str:
     assert not any("Traceback" in line for line in lines), lines
     assert lines and lines[-1].startswith(f"skillsim: interrupted by {signal_name}: "), lines
@@ -105,12 +116,7 @@ def alive(pid: int) -> bool:
 def test_ctrl_c_during_run_keeps_a_verifiable_recording_and_the_json(tmp_path):
     args = ["run", "--duration", "600", "--guidance", "damping", "--record", "x.rrd",
             "--json", "x.json"]  # fmt: skip
-    run = Running(args, tmp_path)
-    run.wait_for(r"simulating: [1-9]\d*/18000 samples")
-    run.proc.send_signal(signal.SIGINT)
-    code, lines = run.finish()
-    assert code == 130
-    line = last_line(lines, "SIGINT")
+    line = interrupted(args, tmp_path, r"simulating: [1-9]\d*/18000 samples", signal.SIGINT)
     data = strict_json(tmp_path / "x.json")
     assert data["interrupted"] is True and data["diverged"] is False
     assert 0 < data["samples"] < 18000 and f"the {data['samples']} samples" in line
@@ -126,12 +132,12 @@ def test_ctrl_c_during_run_keeps_a_verifiable_recording_and_the_json(tmp_path):
 
 
 def test_sigterm_during_a_guided_run_exits_143_with_the_json_of_the_samples_so_far(tmp_path):
-    run = Running(["run", "--duration", "600", "--json", "x.json"], tmp_path)
-    run.wait_for(r"simulating: [1-9]\d*/18000 samples")
-    run.proc.send_signal(signal.SIGTERM)
-    code, lines = run.finish()
-    assert code == 143
-    last_line(lines, "SIGTERM")
+    interrupted(
+        ["run", "--duration", "600", "--json", "x.json"],
+        tmp_path,
+        r"simulating: [1-9]\d*/18000 samples",
+        signal.SIGTERM,
+    )
     data = strict_json(tmp_path / "x.json")
     assert data["interrupted"] is True and 0 < data["samples"] < 18000
     assert data["guidance"] == "skill" and 0 < data["mean_eps"] <= 1
@@ -151,24 +157,16 @@ def long_scenario(folder: Path) -> Path:
 def test_ctrl_c_during_transfer_writes_nothing(tmp_path):
     args = ["transfer", "--scenario", str(long_scenario(tmp_path)), "--start", "3500",
             "--json", "t.json", "--record", "t.rrd"]  # fmt: skip
-    run = Running(args, tmp_path)
-    run.wait_for(r"simulating the trainee: \d+/")
-    run.proc.send_signal(signal.SIGINT)
-    code, lines = run.finish()
-    assert code == 130
-    assert last_line(lines, "SIGINT").endswith("nothing written")
+    assert interrupted(args, tmp_path, r"simulating the trainee: \d+/", signal.SIGINT).endswith(
+        "nothing written"
+    )
     assert sorted(p.name for p in tmp_path.iterdir()) == ["long.toml"]
 
 
 def test_sigterm_during_reproduce_writes_nothing(tmp_path):
     args = ["reproduce", "--out", "repro", "--windows", "2", "--users", "1", "--trials", "1",
             "--seeds", "1", "--workers", "1"]  # fmt: skip
-    run = Running(args, tmp_path)
-    run.wait_for(r"transfer: simulating windows")
-    run.proc.send_signal(signal.SIGTERM)
-    code, lines = run.finish()
-    assert code == 143
-    last_line(lines, "SIGTERM")
+    interrupted(args, tmp_path, r"transfer: simulating windows", signal.SIGTERM)
     assert not (tmp_path / "repro").exists()
 
 

@@ -321,9 +321,7 @@ def run(
         _write_outputs(trace, record, json_path, figures)
     if isinstance(stop, RunInterrupted):
         written = [str(p) for p in (record, json_path) if p is not None]
-        kept = (
-            f"kept in {', '.join(written)}" if written else "nothing written (no --record, --json)"
-        )
+        kept = f"are in {', '.join(written)}" if written else "were not asked for (--json)"
         raise KeyboardInterrupt(
             f"stopped at t = {len(trace.time) * config.sim.sample_dt:.1f} s; "
             f"the {len(trace.time)} samples before it {kept}"

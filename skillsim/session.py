@@ -18,6 +18,7 @@ import dataclasses
 import importlib
 import inspect
 import math
+import os
 import sysconfig
 import time
 import traceback
@@ -654,8 +655,8 @@ def user_frame(exc: BaseException, source: object) -> str:
         own = inspect.getsourcefile(source)  # type: ignore[arg-type]
     except TypeError:
         own = None
-    ours = str(Path(__file__).resolve().parent)
-    libraries = {sysconfig.get_paths()[k] for k in ("stdlib", "purelib", "platlib")}
+    ours = str(Path(__file__).resolve().parent) + os.sep
+    libraries = {sysconfig.get_paths()[k] + os.sep for k in ("stdlib", "purelib", "platlib")}
     tests = (
         lambda f: own is not None and f.filename == own,
         lambda f: not f.filename.startswith((ours, *libraries)),

@@ -190,9 +190,14 @@ def _write_outputs(
         write_json(json_path, {**figures, "config": resolved})
 
 
+#: names of standard output besides "-"
+STDOUT_PATHS = ("/dev/stdout", "/dev/fd/1", "/proc/self/fd/1")
+
+
 def _console(json_path: Path | None) -> Console:
     """Where tables are printed: standard output, unless the JSON goes there."""
-    return stderr if json_path is not None and is_stdout(json_path) else stdout
+    to_stdout = json_path is not None and (is_stdout(json_path) or str(json_path) in STDOUT_PATHS)
+    return stderr if to_stdout else stdout
 
 
 def _check_duration(

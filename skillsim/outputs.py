@@ -6,8 +6,9 @@ which treats the destination by what it is:
 * a regular file or a new path: written to a temporary file beside it, which then replaces it
   atomically (the mode of a replaced file is kept);
 * a symlink: followed to its final target, which is written as above; the link stays;
-* a character device, FIFO or socket (``/dev/null``, ``/dev/stdout``, a named pipe): written
-  to directly, never replaced;
+* a character device, FIFO or socket (``/dev/null``, a named pipe) or an open file
+  descriptor (``/dev/stdout``, ``/dev/fd/N``): written to directly (appended to, where the
+  descriptor is a file), never replaced;
 * ``-`` (where an option allows it, e.g. ``--json -``): standard output.
 
 A failed write (a full disk, an I/O error, a permission lost mid-run) raises
@@ -50,23 +51,41 @@ def is_stdout(path: Path | str) -> bool:
     return str(path) == STDOUT
 
 
+#: where a symlink names an open file descriptor (``/dev/stdout -> /proc/self/fd/1``)
+FD_FOLDERS = ("/proc/", "/dev/fd/")
+#: how many symlinks a chain may have (as the kernel's MAXSYMLINKS)
+MAX_LINKS = 40
+
+
+def _chain(path: Path) -> tuple[Path, bool]:
+    """The end of ``path``'s symlink chain, and whether the chain reaches an open file
+    descriptor (``/dev/stdout -> /proc/self/fd/1``), where it is not followed further."""
+    current = path
+    for _ in range(MAX_LINKS):
+        if str(current).startswith(FD_FOLDERS):
+            return current, True
+        if not current.is_symlink():
+            return current, False
+        link = Path(os.readlink(current))
+        current = link if link.is_absolute() else current.parent / link
+    raise OutputError(f"{path}: cannot follow the symlink (more than {MAX_LINKS} links)")
+
+
 def destination(path: Path) -> Path:
-    """Where writing ``path`` lands: the final target of a symlink (chains followed), else
-    ``path`` itself."""
-    path = Path(path)
-    if not path.is_symlink():
-        return path
-    try:
-        return path.resolve(strict=False)
-    except (RuntimeError, OSError) as exc:  # a symlink loop
-        raise OutputError(f"{path}: cannot follow the symlink ({exc})") from None
+    """Where writing ``path`` lands: the final target of a symlink chain, else ``path``
+    itself (also for a chain to a file descriptor, which is written in place)."""
+    end, descriptor = _chain(Path(path))
+    return Path(path) if descriptor else end
 
 
-def is_stream(path: Path) -> bool:
-    """Whether ``path`` (after symlinks) is a character device, FIFO or socket: written to
-    directly, never replaced."""
+def in_place(path: Path) -> bool:
+    """Whether ``path`` is written to directly, never replaced: a character device, FIFO or
+    socket (``/dev/null``, a named pipe), or an open file descriptor (``/dev/stdout``)."""
+    end, descriptor = _chain(Path(path))
+    if descriptor:
+        return True
     try:
-        mode = os.stat(path).st_mode
+        mode = os.stat(end).st_mode
     except OSError:
         return False
     return stat.S_ISCHR(mode) or stat.S_ISFIFO(mode) or stat.S_ISSOCK(mode)
@@ -83,7 +102,7 @@ def check_writable(path: Path, option: str, allow_stdout: bool = False) -> None:
     target = destination(path)
     if target.is_dir():
         raise OutputError(f"{option} {path}: is a directory; expected a file path")
-    if is_stream(target):
+    if in_place(target):
         if not os.access(target, os.W_OK):
             raise OutputError(f"{option} {path}: cannot write there (permission denied)")
         return
@@ -104,10 +123,10 @@ def check_outputs(named: dict[str, Path | None], allow_stdout: tuple[str, ...] =
     given = {option: path for option, path in named.items() if path is not None}
     seen: dict[Path, str] = {}
     for option, path in given.items():
-        if is_stdout(path):
+        if is_stdout(path) or in_place(path):
             continue
         target = destination(path).resolve()
-        if target in seen and not is_stream(target):
+        if target in seen:
             raise OutputError(f"{option} {path}: the same file as {seen[target]}")
         seen[target] = option
     for option, path in given.items():
@@ -119,8 +138,8 @@ def publish(source: Path, path: Path) -> None:
     ``source`` is moved (a file) or copied (a stream). Raises :class:`OutputError`."""
     target = destination(path)
     try:
-        if is_stream(target):
-            with open(source, "rb") as src, open(target, "wb") as dst:
+        if in_place(target):
+            with open(source, "rb") as src, open(target, "ab") as dst:  # no truncation
                 shutil.copyfileobj(src, dst)
             return
         try:
@@ -148,7 +167,7 @@ def atomic(path: Path) -> Iterator[Path]:
     appears under the final name. An ``OSError`` while writing becomes :class:`OutputError`."""
     path = Path(path)
     target = destination(path)
-    folder = None if is_stream(target) else target.parent
+    folder = None if in_place(target) else target.parent
     try:
         fd, name = tempfile.mkstemp(dir=folder, prefix=f".{target.name}.", suffix=".part")
     except OSError as exc:

@@ -4,6 +4,7 @@ always strictly valid."""
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import os
 import stat
@@ -149,3 +150,27 @@ def test_compare_on_a_full_disk_names_the_file_and_leaves_nothing_partial(
     line = one_error_line(err.split("runs\n")[-1])
     assert f"{name}: cannot write (No space left on device)" in line
     assert list(out.iterdir()) == []  # the files that fitted were not published either
+
+
+def test_an_open_file_descriptor_is_written_in_place(tmp_path, capsys):
+    """``/dev/stdout`` is a link to ``/proc/self/fd/1``: here the same path kind, ``/dev/fd/N``,
+    for a pipe and for a file already holding output; the file is appended to, not replaced."""
+    read_end, write_end = os.pipe()
+    try:
+        assert run_cli([*RUN, "--json", f"/dev/fd/{write_end}"], capsys)[0] == 0
+        os.close(write_end)
+        with os.fdopen(read_end, "rb") as pipe:
+            assert strict_json(pipe.read().decode())["samples"] == 60
+    finally:
+        for fd in (read_end, write_end):
+            with contextlib.suppress(OSError):
+                os.close(fd)
+    log = tmp_path / "log.txt"
+    with log.open("w") as fh:
+        fh.write("earlier output\n")
+        fh.flush()
+        inode = os.fstat(fh.fileno()).st_ino
+        assert run_cli([*RUN, "--json", f"/dev/fd/{fh.fileno()}"], capsys)[0] == 0
+    text = log.read_text()
+    assert text.startswith("earlier output\n") and '"samples": 60' in text
+    assert log.stat().st_ino == inode

@@ -21,7 +21,8 @@ import mujoco
 import numpy as np
 
 from skillsim import scenario
-from skillsim.session import GuidancePolicy, ImpedanceCommand, Session, SessionConfig
+from skillsim.policy import GuidancePolicy, ImpedanceCommand
+from skillsim.session import Session, SessionConfig
 from skillsim.trainee import PROFILES
 
 

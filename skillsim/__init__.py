@@ -1,7 +1,7 @@
 """skillsim: a simulated mentor-trainee haptic loop for robotic-surgery training.
 
 Importing the package registers the guidance policies of :mod:`skillsim.guidance` in
-``skillsim.session.GUIDANCE`` and the Gymnasium env ``skillsim/Guidance-v0``.
+``skillsim.policy.GUIDANCE`` and the Gymnasium env ``skillsim/Guidance-v0``.
 """
 
 from skillsim import envs as _envs  # noqa: F401  (registers skillsim/Guidance-v0)

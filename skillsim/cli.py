@@ -47,19 +47,19 @@ from skillsim.outputs import (
     write_folder,
     write_json,
 )
+from skillsim.policy import GUIDANCE
 from skillsim.scenario import MAX_DURATION_S
 from skillsim.session import (
-    GUIDANCE,
     RunInterrupted,
     Session,
     SessionConfig,
     SimulationDiverged,
-    Trace,
     config_dict,
     trial_config,
 )
 from skillsim.session import run as run_session
-from skillsim.session import summary as run_summary
+from skillsim.trace import Trace
+from skillsim.trace import summary as run_summary
 from skillsim.trainee import PROFILES
 
 #: options shared by several commands

@@ -24,15 +24,11 @@ from skillsim.config import ConfigError, GuidanceConfig
 from skillsim.guidance import load_skillnet
 from skillsim.jobs import SweepInterrupted, map_jobs
 from skillsim.outputs import writing
-from skillsim.session import (
-    Session,
-    SimulationDiverged,
-    policy_factory,
-    summary,
-    trial_config,
-)
+from skillsim.policy import policy_factory
+from skillsim.session import Session, SimulationDiverged, trial_config
 from skillsim.skillnet.data import sliding_windows
 from skillsim.skillnet.train import expert_probability
+from skillsim.trace import summary
 from skillsim.trainee import PROFILES
 
 WINDOW = 600  # samples of a SkillNet window

@@ -47,17 +47,18 @@ from pathlib import Path
 
 import numpy as np
 
-from skillsim import mentors, metrics, session
+from skillsim import mentors, metrics
 from skillsim.config import GuidanceConfig
-from skillsim.session import (
+from skillsim.policy import (
+    GUIDANCE,
     ForceCommand,
     GuidancePolicy,
     GuidanceStatus,
     ImpedanceCommand,
     Observation,
     ServoCommand,
-    Session,
 )
+from skillsim.session import Session
 from skillsim.skillnet.model import SkillNet
 from skillsim.skillnet.train import DEFAULT_WEIGHTS, load_checkpoint
 from skillsim.transfer import SkillTransfer, TransferConfig
@@ -310,7 +311,7 @@ class RandomGuidance(GuidancePolicy):
         return ForceCommand(self.rng.uniform(-limit, limit, 3))
 
 
-session.GUIDANCE.update(
+GUIDANCE.update(
     {
         "paper": PaperGuidance,
         "skill": SkillGuidance,

@@ -15,23 +15,16 @@ loop only feeds the hand's commands to ``mj_step``.
 from __future__ import annotations
 
 import dataclasses
-import importlib
-import inspect
 import math
-import os
-import sysconfig
 import time
-import traceback
 from collections.abc import Callable
-from pathlib import Path
 from typing import Any
 
 import mujoco
 import numpy as np
 
-from skillsim import metrics, trainee
+from skillsim import trainee
 from skillsim.config import (
-    ConfigError,
     DeviceConfig,
     GuidanceConfig,
     HandProfile,
@@ -41,8 +34,20 @@ from skillsim.config import (
     to_dict,
 )
 from skillsim.device import ORIGIN_SITE, TIP_SITE, Device, as_slice, load_spec
+from skillsim.policy import (
+    GUIDANCE,
+    ForceCommand,
+    GuidancePolicy,
+    ImpedanceCommand,
+    Observation,
+    ServoCommand,
+    is_user_policy,
+    policy_factory,
+    user_frame,
+)
 from skillsim.scenario import MAX_DURATION_S, Scenario
 from skillsim.scenario import load as load_scenario
+from skillsim.trace import Trace
 
 #: a joint faster than this (rad/s) means the loop has gone unstable
 MAX_JOINT_SPEED = 100.0
@@ -53,9 +58,6 @@ MAX_TRACKING_ERROR_M = 0.15
 MAX_INJECTED_ENERGY_J = 0.25
 ENERGY_WINDOW_S = 1.0
 #: tremor, noise and ApEn of a trace this short or shorter are not reported (None)
-MIN_SPECTRAL_SAMPLES = 30
-#: vertices of the densely sampled path for ``path_rmse_mm`` (0.1 mm apart on a 0.4 m path)
-PATH_POINTS = 4000
 
 
 class SimulationDiverged(SkillsimError):
@@ -80,165 +82,6 @@ class RunInterrupted(KeyboardInterrupt):
     def __init__(self, message: str, trace: Trace) -> None:
         super().__init__(message)
         self.trace = trace
-
-
-# --- guidance interface ----------------------------------------------------------------------
-
-
-@dataclasses.dataclass(frozen=True)
-class ForceCommand:
-    """Hold the Cartesian tip force ``force`` (3,) N until the next sample."""
-
-    force: np.ndarray
-
-
-@dataclasses.dataclass(frozen=True)
-class ImpedanceCommand:
-    """Servo F = K (reference - x_enc) - B v_enc + force every physics step until the next
-    sample.
-
-    ``reference`` (3,) m, ``stiffness`` (3,) N/m and ``damping`` (3,) N s/m, diagonal;
-    ``force`` (3,) N, an optional feed-forward force added to the law.
-    """
-
-    reference: np.ndarray
-    stiffness: np.ndarray
-    damping: np.ndarray
-    force: np.ndarray | None = None
-
-
-ServoCommand = ForceCommand | ImpedanceCommand
-
-
-@dataclasses.dataclass(frozen=True)
-class Observation:
-    """What a policy sees at sample ``index`` (time ``time`` s): the encoder samples so far,
-    ``encoder_history`` (index + 1, 3) m, the newest last."""
-
-    index: int
-    time: float
-    encoder_history: np.ndarray
-
-
-@dataclasses.dataclass(frozen=True)
-class GuidanceStatus:
-    """A policy's state at one sample, for the trace: ``reference`` Ĉ[t+1] (3,) m, ``enhanced``
-    C[t] (3,) m, ``eps`` (novice probability, the impedance scale) and ``deviation_m``
-    (max |C - N| over the enhanced window, m)."""
-
-    reference: np.ndarray
-    enhanced: np.ndarray
-    eps: float
-    deviation_m: float
-
-
-class GuidancePolicy:
-    """Base of every guidance policy. Subclasses override :meth:`command` and, for a law that
-    must run at the servo rate (e.g. a tremor canceller on the 1 kHz encoder stream), set
-    ``servo_rate = True`` and override :meth:`servo_force`."""
-
-    name = "base"
-    servo_rate = False
-    #: what the policy did at the last sample (None: no guidance yet); recorded in the trace
-    status: GuidanceStatus | None = None
-
-    def reset(self, session: Session) -> None:
-        """Called once before the first sample."""
-        self.status = None
-
-    def command(self, observation: Observation) -> ServoCommand:
-        """The servo command until the next sample."""
-        return ForceCommand(np.zeros(3))
-
-    def servo_force(self, encoder: np.ndarray, velocity: np.ndarray, t: float) -> np.ndarray:
-        """Extra tip force (3,) N at each physics step, from the encoder (3,) m, its filtered
-        velocity (3,) m/s and the time t s."""
-        return np.zeros(3)
-
-
-class NoGuidance(GuidancePolicy):
-    """The device outputs no force: the trainee alone."""
-
-    name = "none"
-
-    def __init__(self, config: GuidanceConfig | None = None) -> None:
-        self.config = config
-
-
-#: policy name -> factory taking the :class:`GuidanceConfig`; ``skillsim.guidance`` adds its
-#: policies on import (``import skillsim`` does it)
-GUIDANCE: dict[str, Callable[[GuidanceConfig], GuidancePolicy]] = {"none": NoGuidance}
-#: file suffix -> loader of a saved policy (``path -> factory``); ``skillsim.envs`` adds
-#: ``.zip`` (a Stable-Baselines3 model trained on ``skillsim/Guidance-v0``)
-POLICY_FILES: dict[str, Callable[[str], Callable[[GuidanceConfig], GuidancePolicy]]] = {}
-
-
-class FunctionPolicy(GuidancePolicy):
-    """A user's function ``function(observation) -> force`` (3,) N as a policy."""
-
-    def __init__(self, function: Callable[[Observation], np.ndarray], name: str) -> None:
-        self.function = function
-        self.name = name
-
-    def command(self, observation: Observation) -> ServoCommand:
-        returned = self.function(observation)
-        try:
-            force = np.asarray(returned, dtype=float)
-        except (TypeError, ValueError):
-            force = None
-        if force is None or force.shape != (3,):
-            raise ConfigError(f"guidance {self.name}: returned {returned!r}, not 3 forces in N")
-        return ForceCommand(force)
-
-
-def is_user_policy(name: str) -> bool:
-    """Whether ``name`` names a user's policy: ``module:attr`` or a saved policy file."""
-    return ":" in name or Path(name).suffix in POLICY_FILES
-
-
-def policy_factory(name: str) -> Callable[[GuidanceConfig], GuidancePolicy]:
-    """The factory of the guidance policy ``name``: a registered name (``GUIDANCE``),
-    ``module:attr`` (a :class:`GuidancePolicy` subclass, built with the
-    :class:`GuidanceConfig`, or a function ``observation -> force (3,) N``) or a saved
-    policy file (``POLICY_FILES``). Unknown names raise :class:`ConfigError`."""
-    if name in GUIDANCE:
-        return GUIDANCE[name]
-    if Path(name).suffix in POLICY_FILES:
-        return POLICY_FILES[Path(name).suffix](name)
-    if ":" in name:
-        module_name, _, attr = name.partition(":")
-        try:
-            target = getattr(importlib.import_module(module_name), attr)
-        except (ImportError, AttributeError, ValueError) as exc:
-            raise ConfigError(f"guidance {name!r}: cannot load it ({exc})") from None
-        if isinstance(target, type) and issubclass(target, GuidancePolicy):
-
-            def build(config: GuidanceConfig) -> GuidancePolicy:
-                try:
-                    return target(config)
-                except TypeError as exc:
-                    raise ConfigError(
-                        f"guidance {name!r}: its class must take the GuidanceConfig ({exc})"
-                    ) from None
-                except SkillsimError:
-                    raise
-                except Exception as exc:
-                    raise ConfigError(
-                        f"guidance {name!r}: building it raised {type(exc).__name__}: {exc} "
-                        f"at {user_frame(exc, target)}"
-                    ) from exc
-
-            return build
-        if callable(target):
-            return lambda _config: FunctionPolicy(target, name)
-        raise ConfigError(f"guidance {name!r}: not a GuidancePolicy subclass or a function")
-    raise ConfigError(
-        f"guidance: expected one of {', '.join(GUIDANCE)}, module:attr or a policy file "
-        f"({', '.join(POLICY_FILES) or 'none registered'}), got {name!r}"
-    )
-
-
-# --- configuration and trace -----------------------------------------------------------------
 
 
 @dataclasses.dataclass(frozen=True)
@@ -281,97 +124,6 @@ class SessionConfig:
         return round(self.sim_seconds / self.sim.sample_dt)
 
 
-@dataclasses.dataclass
-class Trace:
-    """Per-sample record of a run (N samples at ``sample_dt``); SI units.
-
-    Attributes:
-        time: (N,) s. target: (N, 3) m, the target point. measured: (N, 3) m, the encoder.
-        true: (N, 3) m, the true tip. intent: (N, 3) m, the hand's intended point.
-        hand_force: (N, 3) N, hand on stylus at the sample. device_force: (N, 3) N, mean device
-        force over the following sample period. joint_angles: (N, 3) rad, Phantom q1, q2, q3.
-        peak_force_n: largest device force magnitude at any physics step, N.
-        reference: (N, 3) m, the guidance reference Ĉ[t+1]; enhanced: (N, 3) m, C[t];
-        eps: (N,), the impedance scale; deviation: (N,) m, max |C - N| of the enhanced
-        window. NaN where the policy gave no guidance.
-        device_energy: (N,) J, net energy the device fed into the stylus over the sample.
-    """
-
-    config: SessionConfig
-    time: np.ndarray
-    target: np.ndarray
-    measured: np.ndarray
-    true: np.ndarray
-    intent: np.ndarray
-    hand_force: np.ndarray
-    device_force: np.ndarray
-    joint_angles: np.ndarray
-    reference: np.ndarray
-    enhanced: np.ndarray
-    eps: np.ndarray
-    deviation: np.ndarray
-    device_energy: np.ndarray
-    peak_force_n: float = 0.0
-    wall_seconds: float = 0.0
-
-    def truncated(self, count: int) -> Trace:
-        """The first ``count`` samples."""
-        arrays = {
-            f.name: getattr(self, f.name)[:count]
-            for f in dataclasses.fields(self)
-            if isinstance(getattr(self, f.name), np.ndarray)
-        }
-        return dataclasses.replace(self, **arrays)
-
-    @property
-    def rate_hz(self) -> float:
-        """Sampling rate of the trace, Hz."""
-        return 1.0 / self.config.sim.sample_dt
-
-
-def summary(trace: Trace) -> dict[str, Any]:
-    """The run's headline figures (mm at this edge; energies are band RMS in mm).
-    ``tracking_rmse_mm`` is against the moving target point, ``path_rmse_mm`` against the
-    closest point of the path (what a virtual fixture corrects). ``mean_eps`` and
-    ``max_deviation_mm`` are over the guided samples (None without guidance). A trace of an
-    early stop may be short or empty: what it cannot give is None (tremor, noise and ApEn
-    need more than ``MIN_SPECTRAL_SAMPLES`` samples)."""
-    cfg = trace.config
-    force = np.linalg.norm(trace.device_force, axis=1)
-    guided = np.isfinite(trace.eps)
-    path = cfg.scenario.path_points(PATH_POINTS)
-    count = len(trace.time)
-    sim_seconds = count * cfg.sim.sample_dt
-    spectral = count > MIN_SPECTRAL_SAMPLES
-    return {
-        "scenario": cfg.scenario.name,
-        "hand": cfg.hand_name,
-        "guidance": cfg.guidance,
-        "seed": cfg.seed,
-        "sim_seconds": sim_seconds,
-        "wall_seconds": trace.wall_seconds,
-        "realtime_factor": sim_seconds / trace.wall_seconds if trace.wall_seconds > 0 else None,
-        "samples": count,
-        "tracking_rmse_mm": 1e3 * metrics.rmse(trace.measured, trace.target) if count else None,
-        "path_rmse_mm": 1e3
-        * float(np.sqrt(np.mean(metrics.path_distance(trace.measured, path) ** 2)))
-        if count
-        else None,
-        "tremor_energy": 1e3 * metrics.tremor_energy(trace.measured, trace.rate_hz)
-        if spectral
-        else None,
-        "noise_energy": 1e3 * metrics.noise_energy(trace.measured, trace.rate_hz)
-        if spectral
-        else None,
-        "apen": metrics.apen_3d(trace.measured) if spectral else None,
-        "mean_force_n": float(force.mean()) if force.size else 0.0,
-        "peak_force_n": trace.peak_force_n,
-        "guided_fraction": float(guided.mean()) if guided.size else 0.0,
-        "mean_eps": float(trace.eps[guided].mean()) if guided.any() else None,
-        "max_deviation_mm": 1e3 * float(trace.deviation[guided].max()) if guided.any() else None,
-    }
-
-
 def trial_config(task: str | Scenario, hand: str, **fields: Any) -> SessionConfig:
     """The config of a trial of hand profile ``hand`` (a ``trainee.PROFILES`` name) on
     ``task`` (a scenario name, path or :class:`Scenario`) with the scenario's hand overrides
@@ -392,9 +144,6 @@ def config_dict(config: SessionConfig) -> dict[str, Any]:
     data["scenario"]["hand_overrides"] = dict(config.scenario.hand_overrides)
     data["n_samples"] = config.n_samples
     return data
-
-
-# --- the loop --------------------------------------------------------------------------------
 
 
 class Session:
@@ -643,30 +392,6 @@ class Session:
         if self.policy.servo_rate:
             force = force + self.policy.servo_force(encoder, self._velocity, t)
         return force
-
-
-def user_frame(exc: BaseException, source: object) -> str:
-    """``file:line`` of the user's code where ``exc`` was raised: the deepest frame in the
-    file that defines ``source`` (the policy's class or function), else the deepest outside
-    skillsim, the standard library and installed packages, else the deepest outside
-    skillsim."""
-    frames = traceback.extract_tb(exc.__traceback__)
-    try:
-        own = inspect.getsourcefile(source)  # type: ignore[arg-type]
-    except TypeError:
-        own = None
-    ours = str(Path(__file__).resolve().parent) + os.sep
-    libraries = {sysconfig.get_paths()[k] + os.sep for k in ("stdlib", "purelib", "platlib")}
-    tests = (
-        lambda f: own is not None and f.filename == own,
-        lambda f: not f.filename.startswith((ours, *libraries)),
-        lambda f: not f.filename.startswith(ours),
-    )
-    for test in tests:
-        chosen = [f for f in frames if test(f)]
-        if chosen:
-            return f"{chosen[-1].filename}:{chosen[-1].lineno}"
-    return "unknown location" if not frames else f"{frames[-1].filename}:{frames[-1].lineno}"
 
 
 def run(config: SessionConfig, progress: Callable[[int, int], None] | None = None) -> Trace:

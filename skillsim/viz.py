@@ -31,7 +31,7 @@ import rerun.blueprint as rrb
 from skillsim.config import DeviceConfig
 from skillsim.device import Device, load_spec
 from skillsim.outputs import write_bytes
-from skillsim.session import Trace
+from skillsim.trace import Trace
 
 ARROW_M_PER_N = 0.01
 MOVING_BODIES = ("turret", "upper_arm", "coupler", "forearm", "stylus")

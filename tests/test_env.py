@@ -13,7 +13,8 @@ import skillsim  # noqa: F401  (registers the env)
 from skillsim.config import ConfigError
 from skillsim.envs import ENV_IDS
 from skillsim.envs.recording import RecordEpisode
-from skillsim.session import Session, summary
+from skillsim.session import Session
+from skillsim.trace import summary
 from tests.conftest import session_config
 
 

@@ -7,10 +7,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from skillsim import session as session_mod
 from skillsim.config import MAX_GUIDANCE_DAMPING, MAX_GUIDANCE_STIFFNESS, GuidanceConfig
 from skillsim.guidance import SkillGuidance, extrapolate, load_skillnet, median_of_last
-from skillsim.session import Session, SimulationDiverged, summary
+from skillsim.policy import GUIDANCE
+from skillsim.session import Session, SimulationDiverged
+from skillsim.trace import summary
 from tests.conftest import session_config
 
 _MODEL = load_skillnet()
@@ -24,7 +25,7 @@ def test_predictors():
 
 
 def test_every_policy_is_registered():
-    assert {"none", "paper", "skill", "damping"} <= set(session_mod.GUIDANCE)
+    assert {"none", "paper", "skill", "damping"} <= set(GUIDANCE)
 
 
 def test_paper_policy_applies_eq7_after_a_full_window():

@@ -8,10 +8,11 @@ import csv
 import numpy as np
 import pytest
 
-from skillsim import session as session_mod
 from skillsim.config import ConfigError, GuidanceConfig
 from skillsim.guidance import bandpass_coefficients
-from skillsim.session import GuidancePolicy, PolicyFailed, Session, policy_factory, summary
+from skillsim.policy import GUIDANCE, ForceCommand, GuidancePolicy, policy_factory
+from skillsim.session import PolicyFailed, Session
+from skillsim.trace import summary
 from tests.conftest import session_config
 from tests.test_cli import run_cli
 
@@ -28,10 +29,10 @@ class PushDown(GuidancePolicy):
         self.config = config
 
     def command(self, observation):
-        return session_mod.ForceCommand(np.array([0.0, 0.0, -0.5]))
+        return ForceCommand(np.array([0.0, 0.0, -0.5]))
 
 
-@pytest.mark.parametrize("name", sorted(session_mod.GUIDANCE))
+@pytest.mark.parametrize("name", sorted(GUIDANCE))
 def test_every_policy_runs_within_the_device_limits_and_repeats(name):
     config = session_config(hand="left", seed=1, duration=3.0, guidance=name)
     a, b = Session(config).run(), Session(config).run()

@@ -18,7 +18,8 @@ from hypothesis import HealthCheck, given, settings
 
 from skillsim import scenario as scenario_mod
 from skillsim.config import SkillsimError
-from skillsim.session import GuidancePolicy, Session
+from skillsim.policy import GuidancePolicy
+from skillsim.session import Session
 from skillsim.trainee import PROFILES
 from tests.conftest import session_config, strict_json
 from tests.test_cli import entity_rows, run_cli

@@ -9,14 +9,9 @@ import pytest
 
 from skillsim import kinematics
 from skillsim.config import HandProfile
-from skillsim.session import (
-    ForceCommand,
-    GuidancePolicy,
-    ImpedanceCommand,
-    Session,
-    SimulationDiverged,
-    summary,
-)
+from skillsim.policy import ForceCommand, GuidancePolicy, ImpedanceCommand
+from skillsim.session import Session, SimulationDiverged
+from skillsim.trace import summary
 from skillsim.trainee import PROFILES
 from tests.conftest import session_config
 

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from skillsim import metrics
-from skillsim.session import ForceCommand, GuidancePolicy, Session
+from skillsim.policy import ForceCommand, GuidancePolicy
+from skillsim.session import Session
 from skillsim.trainee import PROFILES, band_limited, displacement_to_force, modulate
 from tests.conftest import session_config
 

@@ -149,7 +149,8 @@ def test_bad_mentor_is_a_clear_error(model):
 
 
 def test_a_failing_transfer_stops_a_guided_run_as_diverged():
-    from skillsim.session import GuidancePolicy, Session, SimulationDiverged
+    from skillsim.policy import GuidancePolicy
+    from skillsim.session import Session, SimulationDiverged
 
     class Failing(GuidancePolicy):
         def command(self, observation):

@@ -7,10 +7,10 @@ model file (``.zip``) trained on it is a guidance policy (:mod:`skillsim.envs.le
 
 import gymnasium
 
-from skillsim import session
 from skillsim.envs.learned import policy_file
+from skillsim.policy import POLICY_FILES
 
 ENV_IDS = ("skillsim/Guidance-v0",)
 
 gymnasium.register(id=ENV_IDS[0], entry_point="skillsim.envs.guidance_env:GuidanceEnv")
-session.POLICY_FILES[".zip"] = policy_file
+POLICY_FILES[".zip"] = policy_file

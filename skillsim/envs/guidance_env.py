@@ -24,17 +24,9 @@ from skillsim.config import (
     GuidanceConfig,
     replace,
 )
-from skillsim.session import (
-    GUIDANCE,
-    ForceCommand,
-    ImpedanceCommand,
-    ServoCommand,
-    Session,
-    SessionConfig,
-    SimulationDiverged,
-    Trace,
-    summary,
-)
+from skillsim.policy import GUIDANCE, ForceCommand, ImpedanceCommand, ServoCommand
+from skillsim.session import Session, SessionConfig, SimulationDiverged
+from skillsim.trace import Trace, summary
 from skillsim.trainee import PROFILES
 
 #: samples of recent tip error in the observation (1/3 s)

@@ -11,13 +11,8 @@ import numpy as np
 
 from skillsim.config import ConfigError, DeviceConfig, GuidanceConfig
 from skillsim.envs.guidance_env import impedance_command, observation_vector
-from skillsim.session import (
-    ForceCommand,
-    GuidancePolicy,
-    Observation,
-    ServoCommand,
-    Session,
-)
+from skillsim.policy import ForceCommand, GuidancePolicy, Observation, ServoCommand
+from skillsim.session import Session
 
 #: Stable-Baselines3 algorithms tried, in order, to load a model file
 ALGORITHMS = ("PPO", "SAC", "TD3", "A2C", "DDPG")

@@ -1,0 +1,108 @@
+"""The per-sample record of one trial and its headline figures."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from skillsim import metrics
+
+if TYPE_CHECKING:
+    from skillsim.session import SessionConfig
+
+MIN_SPECTRAL_SAMPLES = 30
+#: vertices of the densely sampled path for ``path_rmse_mm`` (0.1 mm apart on a 0.4 m path)
+PATH_POINTS = 4000
+
+
+@dataclasses.dataclass
+class Trace:
+    """Per-sample record of a run (N samples at ``sample_dt``); SI units.
+
+    Attributes:
+        time: (N,) s. target: (N, 3) m, the target point. measured: (N, 3) m, the encoder.
+        true: (N, 3) m, the true tip. intent: (N, 3) m, the hand's intended point.
+        hand_force: (N, 3) N, hand on stylus at the sample. device_force: (N, 3) N, mean device
+        force over the following sample period. joint_angles: (N, 3) rad, Phantom q1, q2, q3.
+        peak_force_n: largest device force magnitude at any physics step, N.
+        reference: (N, 3) m, the guidance reference Ĉ[t+1]; enhanced: (N, 3) m, C[t];
+        eps: (N,), the impedance scale; deviation: (N,) m, max |C - N| of the enhanced
+        window. NaN where the policy gave no guidance.
+        device_energy: (N,) J, net energy the device fed into the stylus over the sample.
+    """
+
+    config: SessionConfig
+    time: np.ndarray
+    target: np.ndarray
+    measured: np.ndarray
+    true: np.ndarray
+    intent: np.ndarray
+    hand_force: np.ndarray
+    device_force: np.ndarray
+    joint_angles: np.ndarray
+    reference: np.ndarray
+    enhanced: np.ndarray
+    eps: np.ndarray
+    deviation: np.ndarray
+    device_energy: np.ndarray
+    peak_force_n: float = 0.0
+    wall_seconds: float = 0.0
+
+    def truncated(self, count: int) -> Trace:
+        """The first ``count`` samples."""
+        arrays = {
+            f.name: getattr(self, f.name)[:count]
+            for f in dataclasses.fields(self)
+            if isinstance(getattr(self, f.name), np.ndarray)
+        }
+        return dataclasses.replace(self, **arrays)
+
+    @property
+    def rate_hz(self) -> float:
+        """Sampling rate of the trace, Hz."""
+        return 1.0 / self.config.sim.sample_dt
+
+
+def summary(trace: Trace) -> dict[str, Any]:
+    """The run's headline figures (mm at this edge; energies are band RMS in mm).
+    ``tracking_rmse_mm`` is against the moving target point, ``path_rmse_mm`` against the
+    closest point of the path (what a virtual fixture corrects). ``mean_eps`` and
+    ``max_deviation_mm`` are over the guided samples (None without guidance). A trace of an
+    early stop may be short or empty: what it cannot give is None (tremor, noise and ApEn
+    need more than ``MIN_SPECTRAL_SAMPLES`` samples)."""
+    cfg = trace.config
+    force = np.linalg.norm(trace.device_force, axis=1)
+    guided = np.isfinite(trace.eps)
+    path = cfg.scenario.path_points(PATH_POINTS)
+    count = len(trace.time)
+    sim_seconds = count * cfg.sim.sample_dt
+    spectral = count > MIN_SPECTRAL_SAMPLES
+    return {
+        "scenario": cfg.scenario.name,
+        "hand": cfg.hand_name,
+        "guidance": cfg.guidance,
+        "seed": cfg.seed,
+        "sim_seconds": sim_seconds,
+        "wall_seconds": trace.wall_seconds,
+        "realtime_factor": sim_seconds / trace.wall_seconds if trace.wall_seconds > 0 else None,
+        "samples": count,
+        "tracking_rmse_mm": 1e3 * metrics.rmse(trace.measured, trace.target) if count else None,
+        "path_rmse_mm": 1e3
+        * float(np.sqrt(np.mean(metrics.path_distance(trace.measured, path) ** 2)))
+        if count
+        else None,
+        "tremor_energy": 1e3 * metrics.tremor_energy(trace.measured, trace.rate_hz)
+        if spectral
+        else None,
+        "noise_energy": 1e3 * metrics.noise_energy(trace.measured, trace.rate_hz)
+        if spectral
+        else None,
+        "apen": metrics.apen_3d(trace.measured) if spectral else None,
+        "mean_force_n": float(force.mean()) if force.size else 0.0,
+        "peak_force_n": trace.peak_force_n,
+        "guided_fraction": float(guided.mean()) if guided.size else 0.0,
+        "mean_eps": float(trace.eps[guided].mean()) if guided.any() else None,
+        "max_deviation_mm": 1e3 * float(trace.deviation[guided].max()) if guided.any() else None,
+    }

@@ -16,7 +16,7 @@ import time
 
 import torch
 
-from skillsim.skillnet.train import DEFAULT_WEIGHTS, load_checkpoint
+from skillsim.skillnet.checkpoint import DEFAULT_WEIGHTS, load_checkpoint
 
 
 def latency_ms(model: torch.nn.Module, batch: int, repeats: int) -> float:

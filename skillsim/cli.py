@@ -462,6 +462,7 @@ def train(
 ) -> None:
     """Train SkillNet and write a checkpoint with its JSON."""
     from skillsim.skillnet import train as training
+    from skillsim.skillnet.checkpoint import save_checkpoint
     from skillsim.skillnet.data import DataError, describe, read_jigsaws
     from skillsim.skillnet.model import SkillNetConfig
     from skillsim.skillnet.train import compare, cross_validate
@@ -535,7 +536,7 @@ def train(
     }
     with interrupts.held():
         weights, info = write_folder(
-            out, lambda folder: list(training.save_checkpoint(model, folder / "skillnet", meta))
+            out, lambda folder: list(save_checkpoint(model, folder / "skillnet", meta))
         )
     table = Table(title="SkillNet held-out accuracy")
     for column in ("evaluation", "classifier", "window acc.", "subject acc.", "windows"):
@@ -555,7 +556,7 @@ def train(
 
 
 def _load_weights(path: Path | None):
-    from skillsim.skillnet.train import DEFAULT_WEIGHTS, load_checkpoint
+    from skillsim.skillnet.checkpoint import DEFAULT_WEIGHTS, load_checkpoint
 
     return load_checkpoint(path if path is not None else DEFAULT_WEIGHTS)
 
@@ -598,7 +599,7 @@ def assess(
     """Expert probability of 20 s windows: of a simulated trial, or of FILE (.csv or .npy,
     T x 3 positions in m at 30 Hz). The overall figure is the mean over the windows."""
     from skillsim.skillnet.data import check_positions, read_positions, sliding_windows
-    from skillsim.skillnet.train import expert_probability
+    from skillsim.skillnet.model import expert_probability
 
     if file is not None and scenario is not None:
         raise SkillsimError("give either FILE or --scenario, not both")

@@ -27,7 +27,7 @@ from skillsim.outputs import writing
 from skillsim.policy import policy_factory
 from skillsim.session import Session, SimulationDiverged, trial_config
 from skillsim.skillnet.data import sliding_windows
-from skillsim.skillnet.train import expert_probability
+from skillsim.skillnet.model import expert_probability
 from skillsim.trace import summary
 from skillsim.trainee import PROFILES
 

@@ -59,8 +59,8 @@ from skillsim.policy import (
     ServoCommand,
 )
 from skillsim.session import Session
+from skillsim.skillnet.checkpoint import DEFAULT_WEIGHTS, load_checkpoint
 from skillsim.skillnet.model import SkillNet
-from skillsim.skillnet.train import DEFAULT_WEIGHTS, load_checkpoint
 from skillsim.transfer import SkillTransfer, TransferConfig
 
 

@@ -32,7 +32,7 @@ from skillsim.config import GuidanceConfig, PaperTransferConfig, SkillTransferCo
 from skillsim.jobs import map_jobs
 from skillsim.outputs import to_json, writing
 from skillsim.skillnet.data import sliding_windows
-from skillsim.skillnet.train import expert_probability
+from skillsim.skillnet.model import expert_probability
 from skillsim.transfer import SkillTransfer, evaluate
 
 METHODS = {"paper": PaperTransferConfig(), "skill": SkillTransferConfig()}

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from skillsim.skillnet.train import DEFAULT_WEIGHTS, load_checkpoint
+from skillsim.skillnet.checkpoint import DEFAULT_WEIGHTS, load_checkpoint
 from tests.conftest import strict_json
 from tests.test_cli import run_cli
 

@@ -10,14 +10,9 @@ import pytest
 
 from skillsim import cohort, metrics
 from skillsim.skillnet import data
-from skillsim.skillnet.model import EXPERT
-from skillsim.skillnet.train import (
-    DEFAULT_WEIGHTS,
-    accuracies,
-    expert_probability,
-    load_checkpoint,
-    reference_accuracy,
-)
+from skillsim.skillnet.checkpoint import DEFAULT_WEIGHTS, load_checkpoint
+from skillsim.skillnet.model import EXPERT, expert_probability
+from skillsim.skillnet.train import accuracies, reference_accuracy
 
 pytestmark = pytest.mark.slow
 

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import torch
 
+from skillsim.skillnet.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from skillsim.skillnet.data import (
     AXIS_PERMUTATIONS,
     DataError,
@@ -21,7 +22,6 @@ from skillsim.skillnet.data import (
 )
 from skillsim.skillnet.model import SkillNet, SkillNetConfig, fft_block
 from skillsim.skillnet.reference import LogisticRegression, features
-from skillsim.skillnet.train import CheckpointError, load_checkpoint, save_checkpoint
 from tests.conftest import strict_json
 
 

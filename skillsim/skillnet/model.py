@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -138,3 +139,16 @@ class SkillNet(nn.Module):
             features=(f1, f2, f3),
             spectrum=spectrum,
         )
+
+
+def expert_probability(model: SkillNet, x: np.ndarray, batch: int = 512) -> np.ndarray:
+    """P(expert) (W,) of windows ``x`` (W, 3, N) in m, in eval mode."""
+    model.eval()
+    out = []
+    with torch.no_grad():
+        for start in range(0, len(x), batch):
+            chunk = torch.as_tensor(
+                np.ascontiguousarray(x[start : start + batch]), dtype=torch.float32
+            )
+            out.append(model(chunk).expert_prob.numpy())
+    return np.concatenate(out) if out else np.zeros(0)

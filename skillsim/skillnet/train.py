@@ -1,33 +1,22 @@
-"""Training, evaluation and checkpoints of SkillNet (torch and numpy only).
+"""Training and evaluation of SkillNet (torch and numpy only); checkpoints are
+:mod:`skillsim.skillnet.checkpoint`'s.
 
 Training: Adam with weight decay on windows of the training subjects, each batch augmented by
 a random one of the 6 axis orders per window (optionally a random rotation); validation on
 held-out subjects every epoch; early stopping on the validation loss, keeping the best
 epoch's weights. Deterministic for a given seed and thread count.
-
-Checkpoints are ``NAME.safetensors`` (weights, no pickle) with ``NAME.json`` beside it: the
-model config, the training config, the data description, held-out metrics and library
-versions.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import json
-import platform
 from collections.abc import Callable, Sequence
-from importlib.metadata import PackageNotFoundError, version
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch
-from safetensors import SafetensorError
-from safetensors.torch import load_file, save_file
 from torch import nn
 
-from skillsim.config import ConfigError, build
-from skillsim.outputs import atomic
 from skillsim.skillnet.data import (
     AXIS_PERMUTATIONS,
     DataError,
@@ -37,17 +26,8 @@ from skillsim.skillnet.data import (
     random_rotations,
     windows_of,
 )
-from skillsim.skillnet.model import EXPERT, SkillNet, SkillNetConfig
+from skillsim.skillnet.model import EXPERT, SkillNet, SkillNetConfig, expert_probability
 from skillsim.skillnet.reference import LogisticRegression, features
-
-CHECKPOINT_FORMAT = "skillsim-skillnet/1"
-
-#: the checkpoint every command loads unless told otherwise (``skillsim/weights/``)
-DEFAULT_WEIGHTS = Path(__file__).resolve().parent.parent / "weights" / "skillnet.safetensors"
-
-
-class CheckpointError(DataError):
-    """A missing, corrupt or mismatched checkpoint."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -74,19 +54,6 @@ class History:
     val_window_accuracy: list[float] = dataclasses.field(default_factory=list)
     best_epoch: int = 0
     stopped_early: bool = False
-
-
-def expert_probability(model: SkillNet, x: np.ndarray, batch: int = 512) -> np.ndarray:
-    """P(expert) (W,) of windows ``x`` (W, 3, N) in m, in eval mode."""
-    model.eval()
-    out = []
-    with torch.no_grad():
-        for start in range(0, len(x), batch):
-            chunk = torch.as_tensor(
-                np.ascontiguousarray(x[start : start + batch]), dtype=torch.float32
-            )
-            out.append(model(chunk).expert_prob.numpy())
-    return np.concatenate(out) if out else np.zeros(0)
 
 
 def accuracies(prob_expert: np.ndarray, windows: WindowSet) -> dict[str, float]:
@@ -272,88 +239,3 @@ def train(
     model.load_state_dict(best_state)
     model.eval()
     return model, history
-
-
-def library_versions() -> dict[str, str]:
-    """Versions of the libraries a checkpoint depends on."""
-    out = {"python": platform.python_version()}
-    for name in ("skillsim", "torch", "numpy", "safetensors", "mujoco"):
-        try:
-            out[name] = version(name)
-        except PackageNotFoundError:
-            out[name] = "not installed"
-    return out
-
-
-def save_checkpoint(model: SkillNet, path: Path, meta: dict[str, Any]) -> tuple[Path, Path]:
-    """Write ``path`` (.safetensors) and the JSON beside it; returns both paths."""
-    path = Path(path).with_suffix(".safetensors")
-    info = path.with_suffix(".json")
-    tensors = {k: v.detach().contiguous() for k, v in model.state_dict().items()}
-    document = {
-        "format": CHECKPOINT_FORMAT,
-        "model": dataclasses.asdict(model.config),
-        **meta,
-        "versions": library_versions(),
-    }
-    with atomic(path) as tmp_weights, atomic(info) as tmp_info:
-        save_file(tensors, str(tmp_weights), metadata={"format": CHECKPOINT_FORMAT})
-        tmp_info.write_text(json.dumps(document, indent=2) + "\n")
-    return path, info
-
-
-def load_checkpoint(path: Path) -> tuple[SkillNet, dict[str, Any]]:
-    """Load a checkpoint (``X.safetensors`` with ``X.json`` beside it) in eval mode.
-
-    Raises :class:`CheckpointError` for a missing or corrupt file or a mismatch between the
-    JSON's model config and the stored tensors.
-    """
-    path = Path(path)
-    if path.is_dir():  # a `skillsim train --out` folder
-        path = path / "skillnet.safetensors"
-    weights, info = path.with_suffix(".safetensors"), path.with_suffix(".json")
-    for needed in (weights, info):
-        if not needed.is_file():
-            raise CheckpointError(f"{needed}: checkpoint file not found")
-    try:
-        meta = json.loads(info.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise CheckpointError(f"{info}: not valid JSON ({exc})") from None
-    if not isinstance(meta, dict) or not isinstance(meta.get("model"), dict):
-        raise CheckpointError(f"{info}: no 'model' table")
-    try:
-        config = build(SkillNetConfig, meta["model"], f"{info}: model")
-    except ConfigError as exc:
-        raise CheckpointError(str(exc)) from None
-    if meta.get("format") != CHECKPOINT_FORMAT:
-        raise CheckpointError(
-            f"{info}: format {meta.get('format')!r}, expected {CHECKPOINT_FORMAT!r}"
-        )
-    try:
-        tensors = load_file(str(weights))
-    except (SafetensorError, OSError, ValueError) as exc:
-        raise CheckpointError(f"{weights}: corrupt weights file ({exc})") from None
-    model = SkillNet(config)
-    expected = model.state_dict()
-    missing = sorted(set(expected) - set(tensors))
-    extra = sorted(set(tensors) - set(expected))
-    if missing or extra:
-        raise CheckpointError(
-            f"{weights}: tensors do not match the config in {info.name} "
-            f"(missing {missing[:3]}, unexpected {extra[:3]})"
-        )
-    for key, tensor in tensors.items():
-        if tensor.dtype != expected[key].dtype:
-            raise CheckpointError(
-                f"{weights}: tensor {key!r} is {tensor.dtype}, expected {expected[key].dtype}"
-            )
-        if tensor.is_floating_point() and not torch.isfinite(tensor).all():
-            raise CheckpointError(f"{weights}: tensor {key!r} has non-finite values")
-        if tensor.shape != expected[key].shape:
-            raise CheckpointError(
-                f"{weights}: tensor {key!r} has shape {tuple(tensor.shape)}, the config in "
-                f"{info.name} needs {tuple(expected[key].shape)}"
-            )
-    model.load_state_dict(tensors)
-    model.eval()
-    return model, meta

@@ -59,6 +59,13 @@ class Device:
         self._motors = as_slice([model.actuator(a).id for a in MOTORS])
         self._tip = model.site(TIP_SITE).id
         self._jacp = np.zeros((3, model.nv))
+        #: the servo's period, s (one physics step), and the one-pole low-pass of the
+        #: differentiated encoder at ``config.velocity_cutoff_hz``
+        self._servo_dt = model.opt.timestep
+        self._velocity_alpha = 1.0 - np.exp(-2 * np.pi * config.velocity_cutoff_hz * self._servo_dt)
+        #: the encoder's filtered velocity at the last :meth:`sense`, (3,) m/s
+        self.velocity = np.zeros(3)
+        self._last_encoder: np.ndarray | None = None
 
     # --- state -------------------------------------------------------------------------------
     def joint_angles(self) -> np.ndarray:
@@ -103,6 +110,24 @@ class Device:
         if step > 0:
             position = np.round(position / step) * step
         return position + self.rng.normal(0.0, self.config.encoder_noise_m, 3)
+
+    def sense(self) -> np.ndarray:
+        """One servo-rate reading, once per physics step: the encoder (3,) m. Updates
+        ``velocity``: the encoder differentiated over the step and low-passed (one pole at
+        ``config.velocity_cutoff_hz``); zero at the first reading after a restart."""
+        encoder = self.read_encoder()
+        if self._last_encoder is None:
+            self.velocity = np.zeros(3)
+        else:
+            raw = (encoder - self._last_encoder) / self._servo_dt
+            self.velocity = self.velocity + self._velocity_alpha * (raw - self.velocity)
+        self._last_encoder = encoder
+        return encoder
+
+    def restart_velocity(self) -> None:
+        """Forget the encoder history (the servo paused): the next :meth:`sense` reports zero
+        velocity."""
+        self._last_encoder = None
 
     # --- actuation ---------------------------------------------------------------------------
     def apply_force(self, force: np.ndarray) -> np.ndarray:

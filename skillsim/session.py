@@ -185,12 +185,6 @@ class Session:
             np.random.default_rng(seeds[1]),
         )
         self._hand_ctrl[:] = self.targets[0]
-        self._velocity = np.zeros(3)
-        self._last_encoder: np.ndarray | None = None
-        #: one-pole low-pass on the differentiated encoder, per physics step
-        self._velocity_alpha = 1.0 - np.exp(
-            -2 * np.pi * config.device.velocity_cutoff_hz * config.sim.sim_dt
-        )
 
     def apparent_mass(self) -> np.ndarray:
         """Mass (3, 3) kg felt at the tip in the current pose: (J M^-1 J^T)^-1, hand included."""
@@ -291,7 +285,7 @@ class Session:
             if self._device_active:
                 self.device.apply_force(np.zeros(3))
                 self._device_active = False
-            self._last_encoder = None  # the velocity filter restarts with the next servo law
+            self.device.restart_velocity()  # the filter starts afresh with the next servo law
             for k in range(steps):
                 hand_ctrl[:] = hand[k]
                 mujoco.mj_step(m, d)
@@ -304,7 +298,7 @@ class Session:
                     mujoco.mj_step1(m, d)  # positions and velocities of this step, fresh
                     applied = self.device.apply_force(self._servo(command, d.time))
                     total += applied
-                    energy += float(applied @ self._velocity) * sim_dt
+                    energy += float(applied @ self.device.velocity) * sim_dt
                     self._peak = max(self._peak, math.sqrt(float(applied @ applied)))
                     hand_ctrl[:] = hand[k]
                     mujoco.mj_step2(m, d)
@@ -374,23 +368,16 @@ class Session:
 
     def _servo(self, command: ServoCommand, t: float) -> np.ndarray:
         """The servo law at one physics step: command evaluated on the encoder, (3,) N."""
-        encoder = self.device.read_encoder()
-        if self._last_encoder is None:
-            self._velocity = np.zeros(3)
-        else:
-            raw = (encoder - self._last_encoder) / self.config.sim.sim_dt
-            self._velocity = self._velocity + self._velocity_alpha * (raw - self._velocity)
-        self._last_encoder = encoder
+        encoder = self.device.sense()
+        velocity = self.device.velocity
         if isinstance(command, ImpedanceCommand):
-            force = command.stiffness * (command.reference - encoder) - command.damping * (
-                self._velocity
-            )
+            force = command.stiffness * (command.reference - encoder) - command.damping * velocity
             if command.force is not None:
                 force = force + command.force
         else:
             force = np.asarray(command.force, dtype=float)
         if self.policy.servo_rate:
-            force = force + self.policy.servo_force(encoder, self._velocity, t)
+            force = force + self.policy.servo_force(encoder, velocity, t)
         return force
 
 

@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
+from skillsim.config import DeviceConfig
 from skillsim.session import SessionConfig, trial_config
+
+#: the device's force limit, N
+MAX_FORCE_N = DeviceConfig().max_force_n
 
 
 def session_config(
@@ -68,3 +73,42 @@ def full_disk(tmp_path):
         yield free_kib
     finally:
         subprocess.run(["umount", "-l", str(mount)], check=False)
+
+
+def run_cli(args: list[str], capsys) -> tuple[int, str, str]:
+    """Run ``skillsim args`` in this process: exit code, stdout, stderr."""
+    from skillsim.cli import main
+
+    try:
+        main(args)
+        code = 0
+    except SystemExit as exc:
+        code = exc.code if isinstance(exc.code, int) else 1
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def entity_rows(path) -> dict[str, dict[bool, int]]:
+    """Entity path -> {static: rows} from Rerun's own reader."""
+    import re
+
+    from rerun.chunk import RrdReader
+
+    rows: dict[str, dict[bool, int]] = {}
+    for line in str(RrdReader(str(path)).store().summary()).splitlines():
+        match = re.match(r"(\S+) rows=(\d+) static=(\w+)", line)
+        if match:
+            rows.setdefault(match[1], {})[match[3] == "True"] = int(match[2])
+    return rows
+
+
+def random_valid_angles(rng: np.random.Generator, count: int) -> np.ndarray:
+    """``count`` Phantom joint configurations (count, 3) rad inside every joint limit."""
+    from skillsim import kinematics
+
+    found = []
+    while len(found) < count:
+        q = rng.uniform(kinematics.Q_MIN, kinematics.Q_MAX)
+        if kinematics.within_limits(q):
+            found.append(q)
+    return np.array(found)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import re
 import shutil
 import subprocess
 import sys
@@ -13,23 +12,12 @@ import numpy as np
 import pytest
 from rerun.chunk import RrdReader
 
-from skillsim.cli import main
-from tests.conftest import strict_json
+from tests.conftest import entity_rows, run_cli, strict_json
 
 JSON_KEYS = {
     "scenario", "hand", "guidance", "seed", "sim_seconds", "wall_seconds", "realtime_factor",
     "tracking_rmse_mm", "tremor_energy", "noise_energy", "apen", "mean_force_n", "peak_force_n",
 }  # fmt: skip
-
-
-def run_cli(args: list[str], capsys) -> tuple[int, str, str]:
-    try:
-        main(args)
-        code = 0
-    except SystemExit as exc:
-        code = exc.code if isinstance(exc.code, int) else 1
-    out = capsys.readouterr()
-    return code, out.out, out.err
 
 
 def test_run_prints_the_summary_and_writes_json(tmp_path, capsys):
@@ -86,16 +74,6 @@ def test_the_resolved_config_is_saved_beside_the_recording(tmp_path, capsys):
     saved = strict_json(tmp_path / "trial.config.json")
     assert saved["hand_name"] == "left" and saved["seed"] == 5
     assert saved["scenario"]["path"]["kind"] == "Squiggly"
-
-
-def entity_rows(path) -> dict[str, dict[bool, int]]:
-    """Entity path -> {static: rows} from Rerun's own reader."""
-    rows: dict[str, dict[bool, int]] = {}
-    for line in str(RrdReader(str(path)).store().summary()).splitlines():
-        match = re.match(r"(\S+) rows=(\d+) static=(\w+)", line)
-        if match:
-            rows.setdefault(match[1], {})[match[3] == "True"] = int(match[2])
-    return rows
 
 
 def test_recording_has_the_documented_entities_and_one_row_per_sample(tmp_path, capsys):

@@ -10,7 +10,7 @@ from skillsim import kinematics
 from skillsim.config import ConfigError, DeviceConfig, SkillsimError
 from skillsim.device import Device
 from skillsim.resources import model_path
-from tests.test_model import random_valid_angles
+from tests.conftest import MAX_FORCE_N, random_valid_angles
 
 
 def make_device(**config) -> Device:
@@ -28,13 +28,13 @@ def test_peak_force_is_reached_in_every_pose_and_direction():
     rng = np.random.default_rng(0)
     for q, u in zip(random_valid_angles(rng, 200), directions(rng, 200), strict=True):
         device.set_joint_angles(q)
-        applied = device.apply_force(8.5 * u)
-        np.testing.assert_allclose(applied, 8.5 * u, atol=1e-9)
+        applied = device.apply_force(MAX_FORCE_N * u)
+        np.testing.assert_allclose(applied, MAX_FORCE_N * u, atol=1e-9)
         mujoco.mj_forward(device.model, device.data)  # MuJoCo clamps to the motor ranges here
-        np.testing.assert_allclose(device.applied_force(), 8.5 * u, atol=1e-6)
+        np.testing.assert_allclose(device.applied_force(), MAX_FORCE_N * u, atol=1e-6)
 
 
-@pytest.mark.parametrize("limit", [8.5, 3.0])
+@pytest.mark.parametrize("limit", [MAX_FORCE_N, 3.0])
 def test_force_is_never_above_the_limit(limit):
     device = make_device(max_force_n=limit)
     rng = np.random.default_rng(1)

@@ -15,7 +15,7 @@ from skillsim.envs import ENV_IDS
 from skillsim.envs.recording import RecordEpisode
 from skillsim.session import Session
 from skillsim.trace import summary
-from tests.conftest import session_config
+from tests.conftest import MAX_FORCE_N, session_config
 
 
 def rollout(env, action, seed=0):
@@ -64,7 +64,7 @@ def test_impedance_action_is_the_built_in_servo_law():
     env = gym.make("skillsim/Guidance-v0", duration_s=2.0, action_mode="impedance")
     action = np.array([0, 0, 0, 300, 300, 300, 5, 5, 5], dtype=np.float32)
     _, _, info = rollout(env, action, seed=1)
-    assert 0 < info["summary"]["mean_force_n"] < 8.5
+    assert 0 < info["summary"]["mean_force_n"] < MAX_FORCE_N
 
 
 def test_residual_over_a_built_in_policy():
@@ -89,7 +89,7 @@ def test_vector_envs(mode):
 
 def test_divergence_terminates_the_episode():
     env = gym.make("skillsim/Guidance-v0", duration_s=5.0)
-    _, _, info = rollout(env, np.array([8.5, 8.5, 8.5], dtype=np.float32))
+    _, _, info = rollout(env, np.full(3, MAX_FORCE_N, dtype=np.float32))
     assert "simulation diverged" in info["diverged"]
     assert np.isfinite(info["summary"]["tracking_rmse_mm"])
 
@@ -147,5 +147,5 @@ def test_reward_scores_the_state_after_the_action():
     env.reset(seed=0)
     _, r0, *_ = env.step(np.zeros(3, dtype=np.float32))
     env.reset(seed=0)
-    _, r1, *_ = env.step(np.array([0.0, 0.0, 8.5], dtype=np.float32))
+    _, r1, *_ = env.step(np.array([0.0, 0.0, MAX_FORCE_N], dtype=np.float32))
     assert r1 != r0  # the first step's reward already sees the first action

@@ -12,7 +12,7 @@ from skillsim.guidance import SkillGuidance, extrapolate, load_skillnet, median_
 from skillsim.policy import GUIDANCE
 from skillsim.session import Session, SimulationDiverged
 from skillsim.trace import summary
-from tests.conftest import session_config
+from tests.conftest import MAX_FORCE_N, session_config
 
 _MODEL = load_skillnet()
 _SESSION = Session(session_config(duration=1.0))
@@ -46,7 +46,7 @@ def test_paper_policy_at_high_gain_is_stopped_by_the_divergence_guard():
         Session(config).run()
     trace = caught.value.trace
     assert 600 <= len(trace.time) < config.n_samples
-    assert np.isfinite(trace.measured).all() and trace.peak_force_n <= 8.5 + 1e-9
+    assert np.isfinite(trace.measured).all() and trace.peak_force_n <= MAX_FORCE_N + 1e-9
 
 
 @pytest.mark.parametrize("hand", ["left", "novice"])
@@ -58,7 +58,7 @@ def test_skill_policy_is_passive_at_the_largest_allowed_gains(hand):
         hand=hand, seed=5, duration=20.0, guidance="skill", guidance_config=guidance
     )
     trace = Session(config).run()  # no divergence
-    assert trace.peak_force_n <= 8.5 + 1e-9
+    assert trace.peak_force_n <= MAX_FORCE_N + 1e-9
     assert np.isfinite(trace.eps[60:]).all()
     # the energy the device fed in, net of what it took out, never exceeds the tank
     assert np.cumsum(trace.device_energy).max() <= guidance.energy_tank_j * 1.05 + 1e-4

@@ -15,8 +15,7 @@ import threading
 import time
 from pathlib import Path
 
-from tests.conftest import strict_json
-from tests.test_cli import entity_rows
+from tests.conftest import entity_rows, strict_json
 
 SKILLSIM = str(Path(sys.executable).with_name("skillsim"))
 RERUN = str(Path(sys.executable).with_name("rerun"))

@@ -10,21 +10,12 @@ from skillsim import kinematics
 from skillsim.config import DeviceConfig
 from skillsim.device import JOINTS, MOTORS, ORIGIN_SITE, TIP_SITE, Device, load_spec
 from skillsim.resources import model_path
+from tests.conftest import random_valid_angles
 
 
 @pytest.fixture()
 def model() -> mujoco.MjModel:
     return mujoco.MjModel.from_xml_path(str(model_path()))
-
-
-def random_valid_angles(rng: np.random.Generator, count: int) -> np.ndarray:
-    """``count`` Phantom joint configurations (count, 3) rad inside every joint limit."""
-    found = []
-    while len(found) < count:
-        q = rng.uniform(kinematics.Q_MIN, kinematics.Q_MAX)
-        if kinematics.within_limits(q):
-            found.append(q)
-    return np.array(found)
 
 
 def test_tip_site_matches_closed_form_kinematics(model):

@@ -15,8 +15,7 @@ import pytest
 
 from skillsim import outputs
 from skillsim.outputs import OutputError, write_json
-from tests.conftest import strict_json
-from tests.test_cli import run_cli
+from tests.conftest import run_cli, strict_json
 
 RUN = ["run", "--duration", "2", "--guidance", "none"]
 

@@ -13,8 +13,7 @@ from skillsim.guidance import bandpass_coefficients
 from skillsim.policy import GUIDANCE, ForceCommand, GuidancePolicy, policy_factory
 from skillsim.session import PolicyFailed, Session
 from skillsim.trace import summary
-from tests.conftest import session_config
-from tests.test_cli import run_cli
+from tests.conftest import MAX_FORCE_N, run_cli, session_config
 
 
 def push_up(observation):
@@ -37,7 +36,7 @@ def test_every_policy_runs_within_the_device_limits_and_repeats(name):
     config = session_config(hand="left", seed=1, duration=3.0, guidance=name)
     a, b = Session(config).run(), Session(config).run()
     np.testing.assert_array_equal(a.measured, b.measured)
-    assert a.peak_force_n <= 8.5 + 1e-9
+    assert a.peak_force_n <= MAX_FORCE_N + 1e-9
     assert np.isfinite(a.device_force).all()
 
 

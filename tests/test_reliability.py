@@ -21,13 +21,12 @@ from skillsim.config import SkillsimError
 from skillsim.policy import GuidancePolicy
 from skillsim.session import Session
 from skillsim.trainee import PROFILES
-from tests.conftest import session_config, strict_json
-from tests.test_cli import entity_rows, run_cli
+from tests.conftest import MAX_FORCE_N, entity_rows, run_cli, session_config, strict_json
 
 
 def push_hard(observation):
     """A user's policy that pushes the stylus away at the device's force limit."""
-    return np.array([8.5, 8.5, 8.5])
+    return np.full(3, MAX_FORCE_N)
 
 
 def fails_after_a_second(observation):
@@ -55,7 +54,7 @@ def test_a_diverged_run_writes_its_json_and_recording_and_exits_1(tmp_path, caps
     data = strict_json(json_path)
     assert data["diverged"] is True and data["interrupted"] is False
     assert "simulation diverged" in data["message"]
-    assert 0 < data["samples"] < 300 and data["peak_force_n"] <= 8.5 + 1e-9
+    assert 0 < data["samples"] < 300 and data["peak_force_n"] <= MAX_FORCE_N + 1e-9
     assert entity_rows(rrd)["/world/stylus/measured"][False] == data["samples"]
 
 

@@ -13,7 +13,7 @@ from skillsim.policy import ForceCommand, GuidancePolicy, ImpedanceCommand
 from skillsim.session import Session, SimulationDiverged
 from skillsim.trace import summary
 from skillsim.trainee import PROFILES
-from tests.conftest import session_config
+from tests.conftest import MAX_FORCE_N, session_config
 
 TRACE_ARRAYS = (
     "time",
@@ -116,7 +116,7 @@ def test_impedance_command_is_evaluated_at_the_servo_rate():
     # the recorded force is the spring's pull toward the anchor, at most the device limit
     pull = np.einsum("ij,ij->i", held.device_force[1:], anchor - held.true[1:])
     assert np.mean(pull > 0) > 0.9
-    assert held.peak_force_n <= 8.5 + 1e-9
+    assert held.peak_force_n <= MAX_FORCE_N + 1e-9
 
 
 def test_damping_command_opposes_the_measured_velocity():
@@ -140,10 +140,12 @@ def test_damping_command_opposes_the_measured_velocity():
 def test_device_force_never_exceeds_the_limit_whatever_the_policy_asks():
     with pytest.raises(SimulationDiverged, match="growing energy") as caught:
         Session(session_config(duration=2.0), Constant(ForceCommand(np.array([0, 0, 1e4])))).run()
-    trace = caught.value.trace  # 8.5 N held pushes the hand away: the energy guard stops it
+    trace = (
+        caught.value.trace
+    )  # the force limit held pushes the hand away: the energy guard stops it
     assert len(trace.time) > 1
-    assert trace.peak_force_n == pytest.approx(8.5)
-    assert np.linalg.norm(trace.device_force, axis=1).max() <= 8.5 + 1e-9
+    assert trace.peak_force_n == pytest.approx(MAX_FORCE_N)
+    assert np.linalg.norm(trace.device_force, axis=1).max() <= MAX_FORCE_N + 1e-9
 
 
 class CountingServo(GuidancePolicy):

@@ -7,8 +7,7 @@ import pytest
 import torch
 
 from skillsim.skillnet.checkpoint import DEFAULT_WEIGHTS, load_checkpoint
-from tests.conftest import strict_json
-from tests.test_cli import run_cli
+from tests.conftest import run_cli, strict_json
 
 
 def write_jigsaws(root, users=("B", "C", "D", "E"), experts=("D", "E"), rows=700, reps=2):

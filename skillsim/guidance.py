@@ -58,6 +58,7 @@ from skillsim.policy import (
     Observation,
     ServoCommand,
 )
+from skillsim.scenario import PATH_POINTS
 from skillsim.session import Session
 from skillsim.skillnet.checkpoint import DEFAULT_WEIGHTS, load_checkpoint
 from skillsim.skillnet.model import SkillNet
@@ -283,7 +284,7 @@ class VirtualFixture(GuidancePolicy):
 
     def reset(self, session: Session) -> None:
         super().reset(session)
-        self.path = session.config.scenario.path_points(4000)
+        self.path = session.config.scenario.path_points(PATH_POINTS)
         self.stiffness = np.asarray(self.config.stiffness_n_m, dtype=float)
         self.damping = np.full(3, self.config.fixture_damping_ns_m)
 

@@ -35,6 +35,11 @@ MIN_SIZE_M, MAX_SIZE_M = 0.001, 0.4
 MAX_REPEATS = 50
 MAX_TARGET_SPEED_M_S = 0.5
 MAX_DURATION_S = 3600.0
+#: vertices of the densely sampled path that distances are measured to (0.1 mm apart on a
+#: 0.4 m path)
+PATH_POINTS = 4000
+#: vertices of the path for drawing it and checking it against the workspace
+PATH_OUTLINE_POINTS = 2000
 
 
 def require_length(key: str, value: float) -> None:
@@ -233,7 +238,7 @@ class Scenario:
     source: str = "<memory>"
 
     def __post_init__(self) -> None:
-        points = self.path_points(2000)
+        points = self.path_points(PATH_OUTLINE_POINTS)
         inside = kinematics.in_workspace(points)
         if not inside.all():
             bad = points[np.argmin(inside)] * 1e3

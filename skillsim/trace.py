@@ -8,13 +8,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from skillsim import metrics
+from skillsim.scenario import PATH_POINTS
 
 if TYPE_CHECKING:
     from skillsim.session import SessionConfig
 
 MIN_SPECTRAL_SAMPLES = 30
-#: vertices of the densely sampled path for ``path_rmse_mm`` (0.1 mm apart on a 0.4 m path)
-PATH_POINTS = 4000
 
 
 @dataclasses.dataclass

@@ -31,6 +31,7 @@ import rerun.blueprint as rrb
 from skillsim.config import DeviceConfig
 from skillsim.device import Device, load_spec
 from skillsim.outputs import write_bytes
+from skillsim.scenario import PATH_OUTLINE_POINTS
 from skillsim.trace import Trace
 
 ARROW_M_PER_N = 0.01
@@ -173,7 +174,9 @@ def _log_trace(rec: rr.RecordingStream, trace: Trace, config: dict[str, Any]) ->
     rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     rec.log(
         "world/target/path",
-        rr.LineStrips3D([scenario.path_points(2000)], radii=[0.0006], colors=[[90, 200, 90]]),
+        rr.LineStrips3D(
+            [scenario.path_points(PATH_OUTLINE_POINTS)], radii=[0.0006], colors=[[90, 200, 90]]
+        ),
         static=True,
     )
 

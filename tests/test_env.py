@@ -90,8 +90,8 @@ def test_vector_envs(mode):
 def test_divergence_terminates_the_episode():
     env = gym.make("skillsim/Guidance-v0", duration_s=5.0)
     _, _, info = rollout(env, np.full(3, MAX_FORCE_N, dtype=np.float32))
-    assert "simulation diverged" in info["diverged"]
-    assert np.isfinite(info["summary"]["tracking_rmse_mm"])
+    assert "growing energy" in info["diverged"]  # the energy guard stopped it within 0.1 s
+    assert info["summary"]["samples"] == 3 and info["summary"]["tracking_rmse_mm"] > 5.0
 
 
 def test_recording_wrapper_writes_an_rrd(tmp_path):
@@ -145,7 +145,12 @@ def test_reset_without_a_seed_gives_the_next_episode_of_a_deterministic_stream()
 def test_reward_scores_the_state_after_the_action():
     env = gym.make("skillsim/Guidance-v0", duration_s=1.0, reward_weights={"tremor": 0.0})
     env.reset(seed=0)
-    _, r0, *_ = env.step(np.zeros(3, dtype=np.float32))
+    *_, quiet = env.step(np.zeros(3, dtype=np.float32))
     env.reset(seed=0)
-    _, r1, *_ = env.step(np.array([0.0, 0.0, MAX_FORCE_N], dtype=np.float32))
-    assert r1 != r0  # the first step's reward already sees the first action
+    _, r1, *_, pushed = env.step(np.array([0.0, 0.0, MAX_FORCE_N], dtype=np.float32))
+    # the first step's reward already sees the first action: the push moved the tip off the
+    # target by millimetres (tracking term), and the force term is the held force squared
+    assert quiet["reward_force"] == 0.0 and quiet["reward_tracking"] > -0.1
+    assert pushed["reward_tracking"] < -10.0
+    assert pushed["reward_force"] == pytest.approx(-0.1 * MAX_FORCE_N**2)
+    assert r1 == pytest.approx(pushed["reward_tracking"] + pushed["reward_force"])

@@ -13,7 +13,7 @@ from skillsim.guidance import bandpass_coefficients
 from skillsim.policy import GUIDANCE, ForceCommand, GuidancePolicy, policy_factory
 from skillsim.session import PolicyFailed, Session
 from skillsim.trace import summary
-from tests.conftest import MAX_FORCE_N, run_cli, session_config
+from tests.conftest import MAX_FORCE_N, run_cli, session_config, strict_json
 
 
 def push_up(observation):
@@ -37,7 +37,8 @@ def test_every_policy_runs_within_the_device_limits_and_repeats(name):
     a, b = Session(config).run(), Session(config).run()
     np.testing.assert_array_equal(a.measured, b.measured)
     assert a.peak_force_n <= MAX_FORCE_N + 1e-9
-    assert np.isfinite(a.device_force).all()
+    # each one acts, but `paper` only from its first full 20 s window on
+    assert (np.abs(a.device_force).max() > 0) == (name not in ("none", "paper"))
 
 
 def paired(policy: str, seeds=(2, 3), duration=30.0, **guidance) -> list[tuple[dict, dict]]:
@@ -137,8 +138,15 @@ def test_a_trained_ppo_agent_runs_through_compare(tmp_path, capsys):
     )  # fmt: skip
     assert code == 0
     rows = list(csv.DictReader((out / "results.csv").open()))
-    assert rows[1]["policy"] == str(path) and rows[1]["diverged"] == ""
-    assert 0 < float(rows[1]["tracking_rmse_mm"]) < 150  # the agent's run was measured
+    assert rows[1]["policy"] == str(path) and rows[1]["status"] == "done"
+    # the agent's row is the run `skillsim run --guidance agent.zip` gives for the same seed
+    alone = tmp_path / "alone.json"
+    run = ["run", "--hand", "left", "--seed", "0", "--duration", "5", "--guidance", str(path),
+           "--json", str(alone)]  # fmt: skip
+    assert run_cli(run, capsys)[0] == 0
+    figures = strict_json(alone)
+    for measure in ("tracking_rmse_mm", "tremor_energy", "mean_force_n"):
+        assert float(rows[1][measure]) == pytest.approx(figures[measure], rel=1e-9)
 
 
 def returns_text(observation):

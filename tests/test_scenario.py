@@ -7,8 +7,9 @@ import textwrap
 import numpy as np
 import pytest
 
-from skillsim import kinematics, scenario
+from skillsim import kinematics, metrics, scenario
 from skillsim.config import ConfigError, HandProfile
+from skillsim.scenario import PATH_POINTS
 
 BUILTINS = scenario.builtin_names()
 
@@ -54,8 +55,9 @@ def test_closed_paths_cruise_at_uniform_arc_length_speed():
 
 def test_target_extends_past_the_scenario_duration():
     task = scenario.load("squiggly")
-    t = np.arange(0, 2 * task.timing.duration_s, 1 / 30)
-    assert np.isfinite(task.target(t)).all()
+    t = np.arange(task.timing.duration_s, 2 * task.timing.duration_s, 1 / 30)
+    later = task.target(t)  # the path is traced on, back and forth, on the same line
+    assert metrics.path_distance(later, task.path_points(PATH_POINTS)).max() < 1e-4
 
 
 def write(tmp_path, text: str):

@@ -58,6 +58,7 @@ from skillsim.session import (
     trial_config,
 )
 from skillsim.session import run as run_session
+from skillsim.skillnet.model import SkillNetConfig
 from skillsim.trace import Trace
 from skillsim.trace import summary as run_summary
 from skillsim.trainee import PROFILES
@@ -576,9 +577,9 @@ def _load_weights(path: Path | None):
 @click.option(
     "--stride",
     type=click.IntRange(min=1),
-    default=600,
+    default=SkillNetConfig.window,
     show_default=True,
-    help="Samples between window starts (600: back-to-back 20 s windows).",
+    help="Samples between window starts (the window length: back-to-back 20 s windows).",
 )
 @click.option(
     "--json",

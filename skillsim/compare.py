@@ -31,7 +31,6 @@ from skillsim.skillnet.model import expert_probability
 from skillsim.trace import summary
 from skillsim.trainee import PROFILES
 
-WINDOW = 600  # samples of a SkillNet window
 #: per-run measures, in the table's order (units in ``LABELS``)
 MEASURES = (
     "tracking_rmse_mm",
@@ -119,9 +118,10 @@ def trial(
         trace, diverged = exc.trace, str(exc)
     figures = summary(trace)
     figures["expert_prob"] = None
-    if len(trace.time) >= WINDOW:
-        windows = sliding_windows(trace.measured, WINDOW, WINDOW)
-        model = _skillnet(guidance.weights)
+    model = _skillnet(guidance.weights)
+    window = model.config.window
+    if len(trace.time) >= window:
+        windows = sliding_windows(trace.measured, window, window)
         figures["expert_prob"] = float(expert_probability(model, windows).mean())
     return {
         "policy": policy,

@@ -16,12 +16,13 @@ import numpy as np
 from skillsim import cohort, trainee
 from skillsim.config import ConfigError
 from skillsim.skillnet.data import read_positions
+from skillsim.skillnet.model import SkillNetConfig
 
 MENTOR_HANDS = ("expert", "right")
 MENTOR_TASKS = ("squiggly", "circle", "figure8", "suturing", "needle_passing")
 MENTOR_SEED = 20
 SETTLE_S = 10.0
-WINDOW = 600
+WINDOW = SkillNetConfig.window
 RATE_HZ = 30.0
 
 _CACHE: dict[tuple[str, int], np.ndarray] = {}

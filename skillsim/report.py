@@ -32,14 +32,16 @@ from skillsim.config import GuidanceConfig, PaperTransferConfig, SkillTransferCo
 from skillsim.jobs import map_jobs
 from skillsim.outputs import to_json, writing
 from skillsim.skillnet.data import sliding_windows
-from skillsim.skillnet.model import expert_probability
+from skillsim.skillnet.model import SkillNetConfig, expert_probability
 from skillsim.transfer import SkillTransfer, evaluate
+
+#: samples of a SkillNet window (20 s)
+WINDOW = SkillNetConfig.window
 
 METHODS = {"paper": PaperTransferConfig(), "skill": SkillTransferConfig()}
 PAPER_GAINS_N_M = (100.0, 400.0, 1500.0, 3500.0)
 VISCOUS_NS_M = 15.0
 SKILL_SPRING_N_M = 100.0
-WINDOW = 600  # samples of a SkillNet window
 
 
 @dataclasses.dataclass(frozen=True)
@@ -64,7 +66,8 @@ def novice_task_windows(count: int, seed: int) -> list[tuple[str, np.ndarray]]:
         task = cohort.TRAINING_TASKS[k % len(cohort.TRAINING_TASKS)]
         profile = cohort.sample_profile("novice", rng)
         positions = cohort.simulate(profile, task, 30.0, int(rng.integers(2**31)))
-        out.append((task, positions[300:900]))
+        start = round(mentors.SETTLE_S * mentors.RATE_HZ)
+        out.append((task, positions[start : start + WINDOW]))
     return out
 
 

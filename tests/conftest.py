@@ -7,9 +7,12 @@ import pytest
 
 from skillsim.config import DeviceConfig
 from skillsim.session import SessionConfig, trial_config
+from skillsim.skillnet.model import SkillNetConfig
 
 #: the device's force limit, N
 MAX_FORCE_N = DeviceConfig().max_force_n
+#: samples of a SkillNet window
+WINDOW = SkillNetConfig.window
 
 
 def session_config(

@@ -13,6 +13,7 @@ from skillsim.skillnet import data
 from skillsim.skillnet.checkpoint import DEFAULT_WEIGHTS, load_checkpoint
 from skillsim.skillnet.model import EXPERT, expert_probability
 from skillsim.skillnet.train import accuracies, reference_accuracy
+from tests.conftest import WINDOW
 
 pytestmark = pytest.mark.slow
 
@@ -32,7 +33,7 @@ def held_out():
 
 @pytest.fixture(scope="module")
 def held_out_windows(held_out):
-    return data.windows_of(held_out, 600, 30)
+    return data.windows_of(held_out, WINDOW, 30)
 
 
 def test_training_and_held_out_subjects_never_share_a_seed():
@@ -93,7 +94,7 @@ def test_dominant_hand_is_rated_more_expert_on_an_unseen_task(model):
     left = cohort.generate(dataclasses.replace(config, hand="non_dominant"), workers=2)
 
     def confidence(trial):
-        return expert_probability(model, data.sliding_windows(trial.positions, 600, 30)).mean()
+        return expert_probability(model, data.sliding_windows(trial.positions, WINDOW, 30)).mean()
 
     pairs = [(confidence(a), confidence(b)) for a, b in zip(right, left, strict=True)]
     assert len(pairs) == 30

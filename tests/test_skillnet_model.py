@@ -22,7 +22,7 @@ from skillsim.skillnet.data import (
 )
 from skillsim.skillnet.model import SkillNet, SkillNetConfig, fft_block
 from skillsim.skillnet.reference import LogisticRegression, features
-from tests.conftest import strict_json
+from tests.conftest import WINDOW, strict_json
 
 
 def test_forward_returns_logits_latent_and_the_feature_maps_of_each_block():
@@ -90,7 +90,7 @@ def test_taper_keeps_a_tremor_free_path_out_of_the_high_bins():
 
 def test_sliding_windows_and_axis_permutations():
     positions = np.arange(3 * 700, dtype=float).reshape(700, 3)
-    windows = sliding_windows(positions, 600, 30)
+    windows = sliding_windows(positions, WINDOW, 30)
     assert windows.shape == (4, 3, 600)
     np.testing.assert_array_equal(windows[1, :, 0], positions[30])
     permuted = permute_axes(windows)
@@ -114,7 +114,7 @@ def test_windows_never_mix_trials_and_keep_subjects():
         Trial(rng.normal(size=(900, 3)), label=k % 2, subject=f"s{k // 2}", task="t", name=f"n{k}")
         for k in range(4)
     ]
-    ws = windows_of(trials, 600, 30)
+    ws = windows_of(trials, WINDOW, 30)
     assert len(ws.y) == 4 * 11
     assert ws.subjects == ["s0", "s1"]
     for k in range(4):
@@ -139,14 +139,14 @@ def test_positions_are_read_from_csv_and_npy(tmp_path):
     data = np.random.default_rng(1).normal(size=(650, 3)) * 1e-3
     np.save(tmp_path / "p.npy", data)
     np.savetxt(tmp_path / "p.csv", data, delimiter=",", header="x,y,z", comments="")
-    np.testing.assert_allclose(read_positions(tmp_path / "p.npy"), data)
-    np.testing.assert_allclose(read_positions(tmp_path / "p.csv"), data)
+    np.testing.assert_allclose(read_positions(tmp_path / "p.npy", WINDOW), data)
+    np.testing.assert_allclose(read_positions(tmp_path / "p.csv", WINDOW), data)
     (tmp_path / "bad.csv").write_text("x,y,z\n1,2\n")
     with pytest.raises(DataError, match=r"bad\.csv"):
-        read_positions(tmp_path / "bad.csv")
+        read_positions(tmp_path / "bad.csv", WINDOW)
     (tmp_path / "p.txt").write_text("1,2,3\n")
     with pytest.raises(DataError, match=r"expected a \.csv or \.npy"):
-        read_positions(tmp_path / "p.txt")
+        read_positions(tmp_path / "p.txt", WINDOW)
 
 
 def test_reference_classifier_separates_a_clear_case():
@@ -187,16 +187,16 @@ def test_checkpoint_round_trip_and_its_errors(tmp_path):
 def test_csv_in_scientific_notation_keeps_its_first_row(tmp_path):
     data = np.random.default_rng(3).normal(size=(600, 3)) * 1e-3
     np.savetxt(tmp_path / "sci.csv", data, delimiter=",")  # 1.234e-03 style, no header
-    np.testing.assert_allclose(read_positions(tmp_path / "sci.csv"), data)
+    np.testing.assert_allclose(read_positions(tmp_path / "sci.csv", WINDOW), data)
     (tmp_path / "empty.csv").write_text("x,y,z\n")
     with pytest.raises(DataError, match="at least 600"):
-        read_positions(tmp_path / "empty.csv")
+        read_positions(tmp_path / "empty.csv", WINDOW)
 
 
 def test_a_trial_shorter_than_a_window_is_named():
     short = Trial(np.zeros((100, 3)), label=0, subject="s", task="t", name="too-short")
     with pytest.raises(DataError, match="too-short: 100 samples"):
-        windows_of([short])
+        windows_of([short], WINDOW)
 
 
 @pytest.mark.parametrize(

@@ -7,6 +7,7 @@ A thin Gymnasium adapter over :class:`skillsim.session.Session`: ``reset`` start
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 from collections.abc import Mapping
 from typing import Any, ClassVar
@@ -26,25 +27,39 @@ from skillsim.config import (
 )
 from skillsim.policy import GUIDANCE, ForceCommand, ImpedanceCommand, ServoCommand
 from skillsim.session import Session, SessionConfig, SimulationDiverged
+from skillsim.skillnet.model import SkillNetConfig
 from skillsim.trace import Trace, summary
 from skillsim.trainee import PROFILES
 
 #: samples of recent tip error in the observation (1/3 s)
 HISTORY = 10
+#: samples of the encoder window in ``info["window"]`` (SkillNet's)
+WINDOW = SkillNetConfig.window
 #: bounds of the observation, for the Box (the session stops a run long before them)
 MAX_ERROR_M = 0.2
 MAX_SPEED_M_S = 10.0
 MAX_POSITION_M = 0.5
 #: bound of the impedance action's reference offset, m
 MAX_OFFSET_M = 0.02
-#: the observation Box's bounds (see the class docstring)
+#: the observation's parts in order: name -> (size, bound); see the class docstring
+OBSERVATION_PARTS = {
+    "errors": (3 * HISTORY, MAX_ERROR_M),
+    "velocity": (3, MAX_SPEED_M_S),
+    "target": (3, MAX_POSITION_M),
+    "direction": (3, 1.0),
+}
+#: name -> the slice of the observation vector that holds the part
+OBSERVATION_SLICES = {
+    name: slice(end - size, end)
+    for (name, (size, _)), end in zip(
+        OBSERVATION_PARTS.items(),
+        itertools.accumulate(size for size, _ in OBSERVATION_PARTS.values()),
+        strict=True,
+    )
+}
+#: the observation Box's bounds
 OBSERVATION_BOUNDS = np.concatenate(
-    [
-        np.full(3 * HISTORY, MAX_ERROR_M),
-        np.full(3, MAX_SPEED_M_S),
-        np.full(3, MAX_POSITION_M),
-        np.ones(3),
-    ]
+    [np.full(size, bound) for size, bound in OBSERVATION_PARTS.values()]
 ).astype(np.float32)
 #: bounds of the impedance action: reference offset (m), stiffness (N/m), damping (N s/m)
 IMPEDANCE_LOW = np.array([-MAX_OFFSET_M] * 3 + [0.0] * 6, np.float32)
@@ -277,7 +292,7 @@ class GuidanceEnv(gym.Env):
             "time": float(trace.time[i]),
             "index": i,
             "target": trace.target[i].copy(),
-            "window": trace.measured[max(0, i - 599) : i + 1].copy(),
+            "window": trace.measured[max(0, i + 1 - WINDOW) : i + 1].copy(),
         }
 
 
@@ -294,7 +309,8 @@ def observation_vector(session: Session, index: int) -> np.ndarray:
     trace = session.trace
     i = min(index, len(trace.time) - 1)
     out = np.empty(OBSERVATION_BOUNDS.size)
-    errors = out[: 3 * HISTORY].reshape(HISTORY, 3)
+    part = OBSERVATION_SLICES
+    errors = out[part["errors"]].reshape(HISTORY, 3)
     first = i - HISTORY + 1
     if first >= 0:
         np.subtract(trace.measured[first : i + 1], trace.target[first : i + 1], out=errors)
@@ -302,10 +318,10 @@ def observation_vector(session: Session, index: int) -> np.ndarray:
         rows = np.maximum(np.arange(first, i + 1), 0)
         np.subtract(trace.measured[rows], trace.target[rows], out=errors)
     previous = trace.measured[i - 1] if i > 0 else trace.measured[i]
-    out[30:33] = (trace.measured[i] - previous) / session.config.sim.sample_dt
-    out[33:36] = trace.target[i]
+    out[part["velocity"]] = (trace.measured[i] - previous) / session.config.sim.sample_dt
+    out[part["target"]] = trace.target[i]
     step = session.targets[i + 1] - session.targets[i]
     norm = math.sqrt(float(step @ step))
-    out[36:39] = step / norm if norm > 0 else 0.0
+    out[part["direction"]] = step / norm if norm > 0 else 0.0
     np.clip(out, -OBSERVATION_BOUNDS, OBSERVATION_BOUNDS, out=out)
     return out.astype(np.float32)

@@ -90,7 +90,7 @@ def check_positions(
     return positions
 
 
-def sliding_windows(positions: np.ndarray, window: int = 600, stride: int = 30) -> np.ndarray:
+def sliding_windows(positions: np.ndarray, window: int, stride: int = 30) -> np.ndarray:
     """Windows (W, 3, window) of ``positions`` (T, 3), starting every ``stride`` samples; a
     contiguous copy."""
     if stride < 1:
@@ -111,7 +111,7 @@ class WindowSet:
     subjects: list[str]
 
 
-def windows_of(trials: Sequence[Trial], window: int = 600, stride: int = 30) -> WindowSet:
+def windows_of(trials: Sequence[Trial], window: int, stride: int = 30) -> WindowSet:
     """Cut every trial into sliding windows."""
     subjects = sorted({t.subject for t in trials})
     index = {s: i for i, s in enumerate(subjects)}
@@ -250,7 +250,7 @@ def read_jigsaws(root: Path, columns: tuple[int, int, int] = JIGSAWS_DEFAULT_XYZ
     return [t for task in tasks for t in read_jigsaws_task(task, columns)]
 
 
-def describe(trials: Sequence[Trial], window: int = 600, stride: int = 30) -> dict:
+def describe(trials: Sequence[Trial], window: int, stride: int = 30) -> dict:
     """Counts of a data set for a checkpoint's JSON: subjects per class, trials, windows, tasks."""
     labels = {t.subject: t.label for t in trials}
     return {
@@ -300,7 +300,7 @@ def _folds(trials, key, kind: str) -> list[tuple[str, list[int], list[int]]]:
     ]
 
 
-def read_positions(path: Path, window: int = 600) -> np.ndarray:
+def read_positions(path: Path, window: int) -> np.ndarray:
     """Positions (T, 3) m at 30 Hz from a ``.npy`` array or a ``.csv`` file (x, y, z columns,
     an optional header line); checked with :func:`check_positions`."""
     path = Path(path)

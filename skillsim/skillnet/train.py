@@ -81,7 +81,7 @@ def evaluate(model: SkillNet, trials: Sequence[Trial], stride: int = 30) -> dict
 
 
 def reference_accuracy(
-    train: Sequence[Trial], test: Sequence[Trial], window: int = 600, stride: int = 30
+    train: Sequence[Trial], test: Sequence[Trial], window: int, stride: int = 30
 ) -> dict[str, float]:
     """The hand-made-feature reference classifier, trained on ``train``, tested on ``test``."""
     fit = windows_of(train, window, stride)

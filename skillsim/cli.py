@@ -152,10 +152,10 @@ def _print_summary(figures: dict[str, Any], console: Console) -> None:
         *(
             [
                 ("guided samples", f"{100 * figures['guided_fraction']:.0f} %"),
-                ("mean eps (novice probability)", f"{figures['mean_eps']:.3f}"),
+                ("mean novice probability (eps)", f"{figures['mean_novice_prob']:.3f}"),
                 ("max deviation |C - N|", f"{figures['max_deviation_mm']:.3f} mm"),
             ]
-            if figures.get("mean_eps") is not None
+            if figures.get("mean_novice_prob") is not None
             else []
         ),
         ("sim time", f"{figures['sim_seconds']:.1f} s"),

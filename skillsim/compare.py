@@ -100,8 +100,8 @@ def trial(
     duration_s: float | None = None,
 ) -> dict[str, Any]:
     """One run: ``MEASURES`` (SkillNet's expert probability is the mean over the executed
-    trajectory's 20 s windows, None if shorter), ``mean_eps``, the divergence message and the
-    ``status`` ("done" or "diverged")."""
+    trajectory's 20 s windows, None if shorter), ``mean_novice_prob``, the divergence message
+    and the ``status`` ("done" or "diverged")."""
     torch.set_num_threads(1)
     config = trial_config(
         task,
@@ -129,7 +129,7 @@ def trial(
         "seed": seed,
         "status": "done" if diverged is None else "diverged",
         "diverged": diverged,
-        "mean_eps": figures["mean_eps"],
+        "mean_novice_prob": figures["mean_novice_prob"],
         **{key: figures[key] for key in MEASURES},
     }
 
@@ -162,7 +162,7 @@ def run(
 
 def not_run(policy: str, hand: str, seed: int) -> dict[str, Any]:
     """The row of a run that an interrupt kept from running."""
-    empty = dict.fromkeys(("diverged", "mean_eps", *MEASURES))
+    empty = dict.fromkeys(("diverged", "mean_novice_prob", *MEASURES))
     return {"policy": policy, "hand": hand, "seed": seed, "status": "not run", **empty}
 
 
@@ -233,7 +233,7 @@ def pyplot():
 def write(rows: list[dict[str, Any]], config: CompareConfig, out: Path) -> list[Path]:
     """``results.csv``, ``summary.md`` and ``compare.png`` in the folder ``out``."""
     out.mkdir(parents=True, exist_ok=True)
-    fields = ["policy", "hand", "seed", "status", "diverged", "mean_eps", *MEASURES]
+    fields = ["policy", "hand", "seed", "status", "diverged", "mean_novice_prob", *MEASURES]
     with writing(out / "results.csv") as path, path.open("w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=fields)
         writer.writeheader()

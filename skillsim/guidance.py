@@ -156,7 +156,7 @@ class SkillGuidance(_TransferPolicy):
         self.min_samples = max(3, round(self.config.min_history_s / self.sample_dt))
         self.tank = self.config.energy_tank_j
         self.active = False
-        self.eps = 0.0
+        self.novice_prob = 0.0
         self.reference = np.zeros(3)
         self.voluntary = np.zeros(3)
         self.voluntary_alpha = 1.0 - np.exp(
@@ -169,14 +169,14 @@ class SkillGuidance(_TransferPolicy):
             return ForceCommand(np.zeros(3))
         due = (observation.index - self.min_samples + 1) % self.config.update_every == 0
         if due or not self.active:
-            enhanced, self.eps, deviation = self._enhance(history)
+            enhanced, self.novice_prob, deviation = self._enhance(history)
             self.reference = enhanced[-1].copy()
             self.active = True
             point = enhanced[-1]
         else:
             deviation = self.status.deviation_m
             point = self.status.enhanced
-        self.status = GuidanceStatus(self.reference.copy(), point, self.eps, deviation)
+        self.status = GuidanceStatus(self.reference.copy(), point, self.novice_prob, deviation)
         return ForceCommand(np.zeros(3))
 
     def servo_force(self, encoder: np.ndarray, velocity: np.ndarray, t: float) -> np.ndarray:
@@ -187,7 +187,7 @@ class SkillGuidance(_TransferPolicy):
         force = self.damping * (self.voluntary - velocity)
         if self.has_spring:  # K_s = 0 by default: no spring term on the 1 kHz path
             force += self.stiffness * (self.reference - encoder)
-        return self._passive(self.eps * force, velocity)
+        return self._passive(self.novice_prob * force, velocity)
 
     def _passive(self, force: np.ndarray, velocity: np.ndarray) -> np.ndarray:
         """``force`` limited by the energy tank; updates the tank."""

@@ -63,12 +63,12 @@ class Observation:
 @dataclasses.dataclass(frozen=True)
 class GuidanceStatus:
     """A policy's state at one sample, for the trace: ``reference`` Ĉ[t+1] (3,) m, ``enhanced``
-    C[t] (3,) m, ``eps`` (novice probability, the impedance scale) and ``deviation_m``
-    (max |C - N| over the enhanced window, m)."""
+    C[t] (3,) m, ``novice_prob`` (SkillNet's novice probability, the impedance scale ε) and
+    ``deviation_m`` (max |C - N| over the enhanced window, m)."""
 
     reference: np.ndarray
     enhanced: np.ndarray
-    eps: float
+    novice_prob: float
     deviation_m: float
 
 

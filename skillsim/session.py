@@ -244,7 +244,7 @@ class Session:
             joint_angles=np.zeros((n, 3)),
             reference=np.full((n, 3), np.nan),
             enhanced=np.full((n, 3), np.nan),
-            eps=np.full(n, np.nan),
+            novice_prob=np.full(n, np.nan),
             deviation=np.full(n, np.nan),
             device_energy=np.zeros(n),
         )
@@ -277,7 +277,7 @@ class Session:
         status = self.policy.status
         if status is not None:
             trace.reference[i], trace.enhanced[i] = status.reference, status.enhanced
-            trace.eps[i], trace.deviation[i] = status.eps, status.deviation_m
+            trace.novice_prob[i], trace.deviation[i] = status.novice_prob, status.deviation_m
         hand = self.trainee.hand_commands(i, trace.true[i])
         hand_ctrl = self._hand_ctrl
         idle = isinstance(command, ForceCommand) and not command.force.any()

@@ -27,8 +27,9 @@ class Trace:
         force over the following sample period. joint_angles: (N, 3) rad, Phantom q1, q2, q3.
         peak_force_n: largest device force magnitude at any physics step, N.
         reference: (N, 3) m, the guidance reference Ĉ[t+1]; enhanced: (N, 3) m, C[t];
-        eps: (N,), the impedance scale; deviation: (N,) m, max |C - N| of the enhanced
-        window. NaN where the policy gave no guidance.
+        novice_prob: (N,), SkillNet's novice probability, the impedance scale (the paper's ε);
+        deviation: (N,) m, max |C - N| of the enhanced window. NaN where the policy gave no
+        guidance.
         device_energy: (N,) J, net energy the device fed into the stylus over the sample.
     """
 
@@ -43,7 +44,7 @@ class Trace:
     joint_angles: np.ndarray
     reference: np.ndarray
     enhanced: np.ndarray
-    eps: np.ndarray
+    novice_prob: np.ndarray
     deviation: np.ndarray
     device_energy: np.ndarray
     peak_force_n: float = 0.0
@@ -67,17 +68,19 @@ class Trace:
 def summary(trace: Trace) -> dict[str, Any]:
     """The run's headline figures (mm at this edge; energies are band RMS in mm).
     ``tracking_rmse_mm`` is against the moving target point, ``path_rmse_mm`` against the
-    closest point of the path (what a virtual fixture corrects). ``mean_eps`` and
+    closest point of the path (what a virtual fixture corrects). ``mean_novice_prob`` (also
+    as ``mean_eps``, its name in 0.1, kept for one release) and
     ``max_deviation_mm`` are over the guided samples (None without guidance). A trace of an
     early stop may be short or empty: what it cannot give is None (tremor, noise and ApEn
     need more than ``MIN_SPECTRAL_SAMPLES`` samples)."""
     cfg = trace.config
     force = np.linalg.norm(trace.device_force, axis=1)
-    guided = np.isfinite(trace.eps)
+    guided = np.isfinite(trace.novice_prob)
     path = cfg.scenario.path_points(PATH_POINTS)
     count = len(trace.time)
     sim_seconds = count * cfg.sim.sample_dt
     spectral = count > MIN_SPECTRAL_SAMPLES
+    mean_novice_prob = float(trace.novice_prob[guided].mean()) if guided.any() else None
     return {
         "scenario": cfg.scenario.name,
         "hand": cfg.hand_name,
@@ -102,6 +105,7 @@ def summary(trace: Trace) -> dict[str, Any]:
         "mean_force_n": float(force.mean()) if force.size else 0.0,
         "peak_force_n": trace.peak_force_n,
         "guided_fraction": float(guided.mean()) if guided.size else 0.0,
-        "mean_eps": float(trace.eps[guided].mean()) if guided.any() else None,
+        "mean_novice_prob": mean_novice_prob,
+        "mean_eps": mean_novice_prob,  # the 0.1 name, kept for one release
         "max_deviation_mm": 1e3 * float(trace.deviation[guided].max()) if guided.any() else None,
     }

@@ -9,8 +9,12 @@ Entity paths (SI units in the 3-D view; plots in mm and N, say so in their names
     world/hand/intent            the hand's intended point
     world/force/device, .../hand arrows at the tip, 1 cm per N
     world/arm/<body>             the Phantom's links: static geometry, one transform per sample
+    world/guidance/enhanced      a guided run's enhanced point C[t] (guided samples only)
+    world/guidance/reference     the guidance reference Ĉ[t+1] (guided samples only)
     plots/tracking_error_mm      |measured - target|
     plots/force_n                device and hand force magnitudes
+    plots/novice_prob            SkillNet's novice probability ε (guided samples only)
+    plots/deviation_mm           max |C - N| of the enhanced window (guided samples only)
     plots/joint_angles_deg       q1, q2, q3
     config                       the resolved config (JSON)
 
@@ -46,7 +50,7 @@ def blueprint() -> rrb.Blueprint:
             rrb.Vertical(
                 rrb.TimeSeriesView(origin="plots/tracking_error_mm", name="Tracking error (mm)"),
                 rrb.TimeSeriesView(origin="plots/force_n", name="Force (N)"),
-                rrb.TimeSeriesView(origin="plots/eps", name="eps (novice probability)"),
+                rrb.TimeSeriesView(origin="plots/novice_prob", name="Novice probability (eps)"),
                 rrb.TimeSeriesView(origin="plots/deviation_mm", name="max |C - N| (mm)"),
                 rrb.TimeSeriesView(origin="plots/joint_angles_deg", name="Joint angles (deg)"),
             ),
@@ -188,7 +192,7 @@ def _log_trace(rec: rr.RecordingStream, trace: Trace, config: dict[str, Any]) ->
     points("world/stylus/measured", trace.measured, [230, 80, 60], 0.0015)
     points("world/stylus/true", trace.true, [240, 200, 60], 0.0012)
     points("world/hand/intent", trace.intent, [80, 140, 240], 0.0012)
-    guided = np.isfinite(trace.eps)
+    guided = np.isfinite(trace.novice_prob)
     if guided.any():
         guided_times = rr.TimeColumn("sim_time", duration=trace.time[guided])
         for entity, positions, color in (
@@ -202,7 +206,7 @@ def _log_trace(rec: rr.RecordingStream, trace: Trace, config: dict[str, Any]) ->
                 columns=rr.Points3D.columns(positions=positions[guided]),
             )
         for entity, values, names in (
-            ("plots/eps", trace.eps[guided, None], ["eps (novice probability)"]),
+            ("plots/novice_prob", trace.novice_prob[guided, None], ["novice probability (eps)"]),
             ("plots/deviation_mm", 1e3 * trace.deviation[guided, None], ["max |C - N|"]),
         ):
             rec.log(entity, rr.SeriesLines(names=names), static=True)

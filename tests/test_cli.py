@@ -37,7 +37,8 @@ def test_run_prints_the_summary_and_writes_json(tmp_path, capsys):
         "skill",
         3,
     )
-    assert 0 < data["mean_eps"] <= 1 and 0 < data["max_deviation_mm"] <= 1.0
+    assert data["mean_eps"] == data["mean_novice_prob"]  # the old name, kept one release
+    assert 0 < data["mean_novice_prob"] <= 1 and 0 < data["max_deviation_mm"] <= 1.0
     assert data["sim_seconds"] == pytest.approx(4.0)
     assert data["tremor_energy"] > 0 and data["realtime_factor"] > 1
     assert data["config"]["hand"]["tremor_amp_m"] == pytest.approx(1.3e-4)
@@ -290,9 +291,9 @@ def test_run_guided_recording_holds_the_guidance(tmp_path, capsys):
     code, out, _ = run_cli(
         ["run", "--hand", "left", "--duration", "4", "--record", str(rrd)], capsys
     )
-    assert code == 0 and "mean eps" in out
+    assert code == 0 and "mean novice probability" in out
     stored = str(RrdReader(str(rrd)).store().summary())
-    for entity in ("world/guidance/enhanced", "world/guidance/reference", "plots/eps"):
+    for entity in ("world/guidance/enhanced", "world/guidance/reference", "plots/novice_prob"):
         assert entity in stored
 
 

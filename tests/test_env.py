@@ -72,7 +72,7 @@ def test_residual_over_a_built_in_policy():
     _, _, info = rollout(env, np.zeros(3), seed=2)
     trace = Session(session_config(hand="left", seed=2, duration=4.0, guidance="skill")).run()
     np.testing.assert_allclose(env.unwrapped.trace().measured, trace.measured, atol=1e-12)
-    assert info["summary"]["mean_eps"] is not None
+    assert info["summary"]["mean_novice_prob"] is not None
 
 
 @pytest.mark.parametrize("mode", ["sync", "async"])

@@ -30,9 +30,9 @@ def test_every_policy_is_registered():
 
 def test_paper_policy_applies_eq7_after_a_full_window():
     trace = Session(session_config(hand="left", seed=4, duration=22.0, guidance="paper")).run()
-    guided = np.isfinite(trace.eps)
+    guided = np.isfinite(trace.novice_prob)
     assert not guided[:599].any() and guided[599:].all()  # waits for 600 samples
-    assert np.all((trace.eps[guided] >= 0) & (trace.eps[guided] <= 1))
+    assert np.all((trace.novice_prob[guided] >= 0) & (trace.novice_prob[guided] <= 1))
     assert np.abs(trace.device_force[:599]).max() == 0
     assert np.linalg.norm(trace.device_force[guided], axis=1).max() > 0
 
@@ -59,7 +59,7 @@ def test_skill_policy_is_passive_at_the_largest_allowed_gains(hand):
     )
     trace = Session(config).run()  # no divergence
     assert trace.peak_force_n <= MAX_FORCE_N + 1e-9
-    assert np.isfinite(trace.eps[60:]).all()
+    assert np.isfinite(trace.novice_prob[60:]).all()
     # the energy the device fed in, net of what it took out, never exceeds the tank
     assert np.cumsum(trace.device_energy).max() <= guidance.energy_tank_j * 1.05 + 1e-4
     assert np.nanmax(trace.deviation) <= guidance.skill.max_deviation_m * (1 + 1e-9)
@@ -100,7 +100,7 @@ def test_skill_servo_law_never_feeds_more_than_its_tank(stiffness, damping, eps,
     guidance = GuidanceConfig(skill_stiffness_n_m=(stiffness,) * 3, damping_ns_m=damping)
     policy = SkillGuidance(guidance, model=_MODEL, mentor=np.zeros((600, 3)))
     policy.reset(_SESSION)
-    policy.active, policy.eps = True, eps
+    policy.active, policy.novice_prob = True, eps
     rng = np.random.default_rng(seed)
     injected = 0.0
     for _ in range(500):  # random encoder readings and velocities, up to 1 m/s and 20 mm

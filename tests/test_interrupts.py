@@ -139,7 +139,7 @@ def test_sigterm_during_a_guided_run_exits_143_with_the_json_of_the_samples_so_f
     )
     data = strict_json(tmp_path / "x.json")
     assert data["interrupted"] is True and 0 < data["samples"] < 18000
-    assert data["guidance"] == "skill" and 0 < data["mean_eps"] <= 1
+    assert data["guidance"] == "skill" and 0 < data["mean_novice_prob"] <= 1
 
 
 def long_scenario(folder: Path) -> Path:

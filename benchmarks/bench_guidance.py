@@ -25,7 +25,7 @@ from skillsim import mentors
 from skillsim.config import PaperTransferConfig, SkillTransferConfig
 from skillsim.guidance import load_skillnet
 from skillsim.session import Session, SessionConfig, trial_config
-from skillsim.transfer import SkillTransfer
+from skillsim.transfer import Transfer, make_transfer
 
 
 def left_squiggly(duration_s: float | None = None, guidance: str = "none") -> SessionConfig:
@@ -33,7 +33,7 @@ def left_squiggly(duration_s: float | None = None, guidance: str = "none") -> Se
     return trial_config("squiggly", "left", seed=1, duration_s=duration_s, guidance=guidance)
 
 
-def call_ms(engine: SkillTransfer, window, repeats: int) -> float:
+def call_ms(engine: Transfer, window, repeats: int) -> float:
     """Median wall time of one transfer call, ms."""
     times = []
     for _ in range(repeats * 5):
@@ -47,7 +47,7 @@ def marginal_iteration_ms(model, mentor, window, config_of, repeats: int) -> flo
     """Cost of one more iteration, ms: (call with 20 iterations - call with 10) / 10, so the
     fixed cost of a call (SkillNet on N, the final judgement) is not counted."""
     long, short = (
-        call_ms(SkillTransfer(model, mentor, config_of(k)), window, repeats) for k in (20, 10)
+        call_ms(make_transfer(model, mentor, config_of(k)), window, repeats) for k in (20, 10)
     )
     return (long - short) / 10
 
@@ -80,7 +80,7 @@ def main() -> None:
         ),
         (
             "skill transfer: one call with the default stops",
-            call_ms(SkillTransfer(model, mentor, SkillTransferConfig()), window, args.repeats),
+            call_ms(make_transfer(model, mentor, SkillTransferConfig()), window, args.repeats),
             "ms",
         ),
     ]

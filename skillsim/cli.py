@@ -688,7 +688,7 @@ def transfer(
             f"{task.timing.duration_s:g} s"
         )
     method_config = PaperTransferConfig() if method == "paper" else SkillTransferConfig()
-    engine = transfer_mod.SkillTransfer(model, mentors.load(mentor, window), method_config)
+    engine = transfer_mod.make_transfer(model, mentors.load(mentor, window), method_config)
     _check_outputs(record, json_path)
     first = round(start * rate)
     with _progress("simulating the trainee", "samples", config.n_samples) as update:

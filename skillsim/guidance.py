@@ -62,7 +62,7 @@ from skillsim.scenario import PATH_POINTS
 from skillsim.session import Session
 from skillsim.skillnet.checkpoint import DEFAULT_WEIGHTS, load_checkpoint
 from skillsim.skillnet.model import SkillNet
-from skillsim.transfer import SkillTransfer, TransferConfig
+from skillsim.transfer import TransferConfig, make_transfer
 
 
 def extrapolate(enhanced: np.ndarray) -> np.ndarray:
@@ -108,7 +108,7 @@ class _TransferPolicy(GuidancePolicy):
         window = self.model.config.window
         mentor = mentor if mentor is not None else mentors.load(config.mentor, window)
         transfer: TransferConfig = getattr(config, self.transfer_field)
-        self.transfer = SkillTransfer(self.model, mentor, transfer)
+        self.transfer = make_transfer(self.model, mentor, transfer)
         self.window = window
         self.stiffness = np.asarray(getattr(config, self.stiffness_field), dtype=float)
 

@@ -33,7 +33,7 @@ from skillsim.jobs import map_jobs
 from skillsim.outputs import to_json, writing
 from skillsim.skillnet.data import sliding_windows
 from skillsim.skillnet.model import SkillNetConfig, expert_probability
-from skillsim.transfer import SkillTransfer, evaluate
+from skillsim.transfer import Transfer, evaluate, make_transfer
 
 #: samples of a SkillNet window (20 s)
 WINDOW = SkillNetConfig.window
@@ -85,12 +85,12 @@ def squiggly_windows(hand: str, count: int, seed: int) -> list[tuple[str, np.nda
 def transfer_rows(model, windows, method: str, mentor_of) -> list[dict[str, Any]]:
     """:func:`transfer.evaluate` of every (task, window) with ``method``; ``mentor_of(task)``
     names the mentor. One row per window (the windows themselves left out)."""
-    engines: dict[str, SkillTransfer] = {}
+    engines: dict[str, Transfer] = {}
     rows = []
     for task, window in windows:
         name = mentor_of(task)
         if name not in engines:
-            engines[name] = SkillTransfer(model, mentors.load(name), METHODS[method])
+            engines[name] = make_transfer(model, mentors.load(name), METHODS[method])
         figures = evaluate(engines[name], window)
         figures.pop("enhanced")
         figures.pop("lowpassed")

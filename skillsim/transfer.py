@@ -108,8 +108,10 @@ def _frobenius(x: torch.Tensor) -> torch.Tensor:
     return torch.linalg.vector_norm(x.flatten())
 
 
-class SkillTransfer:
-    """Transfer with a fixed SkillNet ``model`` and mentor window ``mentor`` (T, 3) m.
+class Transfer:
+    """A transfer method with a fixed SkillNet ``model`` and mentor window ``mentor`` (T, 3) m;
+    :class:`PaperTransfer` and :class:`SkillTransfer` are the two (:func:`make_transfer`
+    picks one by its config).
 
     The mentor's Gram matrices and band energies are computed once; :meth:`__call__` enhances
     one trainee window. ``model`` is put in eval mode with its parameters frozen
@@ -144,16 +146,21 @@ class SkillTransfer:
 
     def __call__(self, window: np.ndarray) -> TransferResult:
         """Enhance the trainee window ``window`` (T, 3) m."""
-        trainee = check_window(window, self.window, "trainee window")
-        if isinstance(self.config, PaperTransferConfig):
-            return self._paper(trainee)
-        return self._skill(trainee)
+        return self.enhance(check_window(window, self.window, "trainee window"))
 
-    # --- the paper's method ------------------------------------------------------------------
+    def enhance(self, trainee: np.ndarray) -> TransferResult:
+        """Enhance a checked trainee window (T, 3) m: the method itself."""
+        raise NotImplementedError
 
-    def _paper(self, trainee: np.ndarray) -> TransferResult:
+
+class PaperTransfer(Transfer):
+    """The paper's method, exactly (Sec. II-B): C = N, then ``iterations`` gradient steps on
+    alpha L_intention + beta L_skill."""
+
+    config: PaperTransferConfig
+
+    def enhance(self, trainee: np.ndarray) -> TransferResult:
         cfg = self.config
-        assert isinstance(cfg, PaperTransferConfig)
         target = _as_batch(trainee)
         with torch.no_grad():
             start = self.model(target)
@@ -182,11 +189,15 @@ class SkillTransfer:
             stop_reason=STOP_ITERATIONS,
         )
 
-    # --- the product's method ----------------------------------------------------------------
 
-    def _skill(self, trainee: np.ndarray) -> TransferResult:
+class SkillTransfer(Transfer):
+    """The product's method: the minimum-jerk window within a growing per-sample deviation
+    bound, judged by SkillNet at each bound (see the module docstring)."""
+
+    config: SkillTransferConfig
+
+    def enhance(self, trainee: np.ndarray) -> TransferResult:
         cfg = self.config
-        assert isinstance(cfg, SkillTransferConfig)
         trainee_mm = 1e3 * trainee
         jerk_trainee = float(np.sum(np.diff(trainee_mm, 3, axis=0) ** 2))
         if jerk_trainee <= 0:  # a polynomial of degree < 3: nothing to smooth
@@ -240,6 +251,18 @@ class SkillTransfer:
         return gradient[0].T.double().numpy()
 
 
+#: config type -> the method it configures
+METHODS: dict[type, type[Transfer]] = {
+    PaperTransferConfig: PaperTransfer,
+    SkillTransferConfig: SkillTransfer,
+}
+
+
+def make_transfer(model: SkillNet, mentor: np.ndarray, config: TransferConfig) -> Transfer:
+    """The transfer method that ``config`` configures (paper or skill), ready to call."""
+    return METHODS[type(config)](model, mentor, config)
+
+
 def deviation_schedule(config: SkillTransferConfig) -> np.ndarray:
     """The growing deviation bounds (m) of the ``skill`` method: ``start_deviation_m`` times
     powers of ``bound_growth``, ending exactly at ``max_deviation_m``."""
@@ -279,7 +302,7 @@ def window_metrics(window: np.ndarray, rate_hz: float, expert_prob: float) -> di
     }
 
 
-def evaluate(transfer: SkillTransfer, trainee: np.ndarray) -> dict[str, object]:
+def evaluate(transfer: Transfer, trainee: np.ndarray) -> dict[str, object]:
     """Run ``transfer`` on ``trainee`` (T, 3) m and compare N, C and the zero-phase low-pass of
     N at C's max deviation. Returns the flat figures (``skill_enhancement_pct``,
     ``max_deviation_mm``, ``apen_before`` ...) and the three windows' measures under

@@ -16,10 +16,12 @@ from skillsim.transfer import (
     STOP_CAP,
     STOP_ITERATIONS,
     STOP_TARGET,
+    PaperTransfer,
     SkillTransfer,
     TransferError,
     deviation_schedule,
     evaluate,
+    make_transfer,
 )
 from tests.conftest import session_config
 
@@ -44,7 +46,7 @@ def left_window():
 def test_library_mentors_are_deterministic_and_expert(model, mentor):
     again = mentors.simulate("squiggly", "expert")
     np.testing.assert_array_equal(mentor, again)
-    engine = SkillTransfer(model, mentor, SkillTransferConfig())
+    engine = make_transfer(model, mentor, SkillTransferConfig())
     assert engine.mentor_expert > 0.9
     assert "squiggly-right" in mentors.names()
 
@@ -53,9 +55,9 @@ def test_paper_method_is_one_literal_gradient_step(model, mentor, left_window):
     import torch
 
     config = PaperTransferConfig()
-    result = SkillTransfer(model, mentor, config)(left_window)
+    result = make_transfer(model, mentor, config)(left_window)
     # the same step by hand: at C = N only beta * L_skill has a gradient
-    engine = SkillTransfer(model, mentor, config)
+    engine = make_transfer(model, mentor, config)
     c = torch.tensor(left_window.T[None], dtype=torch.float32, requires_grad=True)
     loss = config.beta * engine.skill_loss(model(c).features)
     (grad,) = torch.autograd.grad(loss, c)
@@ -68,12 +70,12 @@ def test_paper_method_is_one_literal_gradient_step(model, mentor, left_window):
 
 def test_paper_latent_intention_runs(model, mentor, left_window):
     config = PaperTransferConfig(intention="latent", iterations=2, step=1e-5)
-    result = SkillTransfer(model, mentor, config)(left_window)
+    result = make_transfer(model, mentor, config)(left_window)
     assert result.iterations == 2 and np.isfinite(result.enhanced).all()
 
 
 def test_skill_method_meets_its_goal_on_a_left_hand_window(model, mentor, left_window):
-    figures = evaluate(SkillTransfer(model, mentor, SkillTransferConfig()), left_window)
+    figures = evaluate(make_transfer(model, mentor, SkillTransferConfig()), left_window)
     assert figures["stop_reason"] == STOP_TARGET
     assert figures["skill_enhancement_pct"] >= 20
     assert figures["max_deviation_mm"] <= 1.0
@@ -83,10 +85,10 @@ def test_skill_method_meets_its_goal_on_a_left_hand_window(model, mentor, left_w
 
 def test_skill_method_reports_the_iteration_cap_and_the_bound(model, mentor, left_window):
     config = SkillTransferConfig(target_gain_pct=100.0, max_iterations=25)
-    result = SkillTransfer(model, mentor, config)(left_window)
+    result = make_transfer(model, mentor, config)(left_window)
     assert result.stop_reason == STOP_CAP and result.iterations == 25
     config = SkillTransferConfig(target_gain_pct=100.0, max_deviation_m=1e-4)
-    result = SkillTransfer(model, mentor, config)(left_window)
+    result = make_transfer(model, mentor, config)(left_window)
     assert result.stop_reason == STOP_BOUND and result.bound_m == pytest.approx(1e-4)
     assert result.iterations == config.steps_per_bound * len(deviation_schedule(config))
 
@@ -99,7 +101,7 @@ def test_deviation_schedule_grows_to_the_bound():
 
 
 def test_skill_method_beats_a_lowpass_at_the_same_deviation_on_tremor(model, mentor, left_window):
-    figures = evaluate(SkillTransfer(model, mentor, SkillTransferConfig()), left_window)
+    figures = evaluate(make_transfer(model, mentor, SkillTransferConfig()), left_window)
     windows = figures["windows"]
     assert windows["C"]["tremor_mm"] < 0.8 * windows["lowpass"]["tremor_mm"]
 
@@ -119,7 +121,7 @@ def test_deviation_bound_holds_for_any_window_and_parameters(
     config = SkillTransferConfig(
         max_deviation_m=1e-3 * bound_mm, skill_weight=weight, max_iterations=12
     )
-    result = SkillTransfer(model, mentor, config)(window)
+    result = make_transfer(model, mentor, config)(window)
     distance = np.linalg.norm(result.enhanced - window, axis=1)
     assert distance.max() <= 1e-3 * bound_mm * (1 + 1e-9)
     assert np.isfinite(result.enhanced).all()
@@ -136,16 +138,16 @@ def test_deviation_bound_holds_for_any_window_and_parameters(
 )
 def test_bad_trainee_windows_are_clear_errors(model, mentor, window, message):
     with pytest.raises(DataError, match=message):
-        SkillTransfer(model, mentor, SkillTransferConfig())(window)
+        make_transfer(model, mentor, SkillTransferConfig())(window)
 
 
 def test_bad_mentor_is_a_clear_error(model):
     with pytest.raises(DataError, match="mentor"):
-        SkillTransfer(model, np.zeros((100, 3)), SkillTransferConfig())
+        make_transfer(model, np.zeros((100, 3)), SkillTransferConfig())
     bad = np.zeros((600, 3))
     bad[5, 1] = np.inf
     with pytest.raises(DataError, match="mentor: row 6"):
-        SkillTransfer(model, bad, SkillTransferConfig())
+        make_transfer(model, bad, SkillTransferConfig())
 
 
 def test_a_failing_transfer_stops_a_guided_run_as_diverged():
@@ -161,3 +163,8 @@ def test_a_failing_transfer_stops_a_guided_run_as_diverged():
     with pytest.raises(SimulationDiverged, match="non-finite window") as caught:
         Session(session_config(duration=3.0), Failing()).run()
     assert len(caught.value.trace.time) == 31
+
+
+def test_each_config_picks_its_own_method(model, mentor):
+    assert type(make_transfer(model, mentor, PaperTransferConfig())) is PaperTransfer
+    assert type(make_transfer(model, mentor, SkillTransferConfig())) is SkillTransfer

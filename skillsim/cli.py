@@ -27,18 +27,16 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 from rich.table import Table
 
-from skillsim import interrupts
+from skillsim import interrupts, trial
 from skillsim import scenario as scenario_mod
 from skillsim.config import (
-    ConfigError,
     GuidanceConfig,
-    HandProfile,
     PaperTransferConfig,
     SkillsimError,
     SkillTransferConfig,
-    replace,
     to_dict,
 )
+from skillsim.guidance import guidance_overrides
 from skillsim.jobs import SweepInterrupted
 from skillsim.outputs import (
     check_folder,
@@ -50,7 +48,6 @@ from skillsim.outputs import (
 from skillsim.policy import GUIDANCE
 from skillsim.scenario import MAX_DURATION_S
 from skillsim.session import (
-    RunInterrupted,
     Session,
     SessionConfig,
     SimulationDiverged,
@@ -59,9 +56,8 @@ from skillsim.session import (
 )
 from skillsim.session import run as run_session
 from skillsim.skillnet.model import SkillNetConfig
-from skillsim.trace import Trace
-from skillsim.trace import summary as run_summary
-from skillsim.trainee import PROFILES
+from skillsim.trainee import PROFILES, hand_overrides
+from skillsim.trial import sidecar
 
 #: options shared by several commands
 weights_option = click.option(
@@ -78,64 +74,6 @@ seed_option = click.option("--seed", type=click.IntRange(min=0), default=0, show
 
 stderr = Console(stderr=True)
 stdout = Console()
-
-#: command-line override -> (HandProfile field, factor from the CLI unit to SI)
-HAND_FLAGS: dict[str, tuple[str, float]] = {
-    "tremor_amp": ("tremor_amp_m", 1e-3),
-    "tremor_hz": ("tremor_hz", 1.0),
-    "noise": ("noise_amp_m", 1e-3),
-    "delay": ("delay_s", 1.0),
-}
-
-
-def resolve_hand(
-    base: HandProfile, flags: dict[str, float | None], params: tuple[str, ...]
-) -> HandProfile:
-    """``base`` with the command-line hand overrides applied: the unit-converted shortcut
-    ``flags`` first, then ``--hand-param KEY=VALUE`` (SI). Errors name the flag."""
-    for flag, value in flags.items():
-        if value is None:
-            continue
-        field, factor = HAND_FLAGS[flag]
-        try:
-            base = replace(base, "hand", **{field: value * factor})
-        except ConfigError as exc:
-            raise ConfigError(f"--{flag.replace('_', '-')} {value}: {exc}") from None
-    for param in params:
-        key, sep, text = param.partition("=")
-        try:
-            value = float(text)
-        except ValueError:
-            value = None
-        if not sep or value is None:
-            raise ConfigError(f"--hand-param {param!r}: expected KEY=NUMBER, e.g. jerk_amp_m=5e-4")
-        try:
-            base = replace(base, "hand", **{key.strip(): value})
-        except ConfigError as exc:
-            raise ConfigError(f"--hand-param {param!r}: {exc}") from None
-    return base
-
-
-def guidance_config(
-    mentor: str, stiffness: float | None, damping: float | None, weights: Path | None
-) -> GuidanceConfig:
-    """The guidance config with the command-line overrides; errors name the flag."""
-    config = GuidanceConfig(mentor=mentor, weights=str(weights or ""))
-    for flag, key, value in (
-        ("--stiffness", "stiffness_n_m", None if stiffness is None else (stiffness,) * 3),
-        ("--damping", "damping_ns_m", damping),
-    ):
-        if value is not None:
-            try:
-                config = replace(config, "guidance", **{key: value})
-            except ConfigError as exc:
-                raise ConfigError(f"{flag}: {exc}") from None
-    return config
-
-
-def sidecar(path: Path) -> Path:
-    """Where the resolved config of the recording ``path`` is saved: ``NAME.config.json``."""
-    return path.with_name(f"{path.stem}.config.json")
 
 
 def _print_summary(figures: dict[str, Any], console: Console) -> None:
@@ -176,19 +114,6 @@ def _spawn_viewer(path: Path) -> None:
         subprocess.Popen([viewer, str(path)], start_new_session=True)
     except OSError as exc:
         stderr.print(f"skillsim: warning: could not start the Rerun viewer ({exc})")
-
-
-def _write_outputs(
-    trace: Trace, record: Path | None, json_path: Path | None, figures: dict[str, Any]
-) -> None:
-    resolved = config_dict(trace.config)
-    if record is not None:
-        from skillsim import viz  # rerun is imported only when a recording is asked for
-
-        viz.record(trace, record, resolved)
-        write_json(sidecar(record), resolved)
-    if json_path is not None:
-        write_json(json_path, {**figures, "config": resolved})
 
 
 #: names of standard output besides "-"
@@ -297,13 +222,13 @@ def run(
     samples before it, marked "diverged" or "interrupted".
     """
     task = scenario_mod.load(scenario)
-    profile = resolve_hand(task.hand(PROFILES[hand]), hand_flags, hand_params)
+    profile = hand_overrides(task.hand(PROFILES[hand]), hand_flags, hand_params)
     config = SessionConfig(
         scenario=task,
         hand_name=hand,
         hand=profile,
         guidance=guidance,
-        guidance_config=guidance_config(mentor, stiffness, damping, weights),
+        guidance_config=guidance_overrides(mentor, stiffness, damping, weights),
         seed=seed,
         duration_s=duration,
     )
@@ -311,30 +236,12 @@ def run(
     if spawn and record is None:
         record = Path(tempfile.mkdtemp(prefix="skillsim-")) / "run.rrd"
     _check_outputs(record, json_path)
-    stop: SimulationDiverged | RunInterrupted | None = None
     with _progress("simulating", "samples", config.n_samples) as update:
-        try:
-            trace = session.run(progress=lambda done, _: update(done))
-        except (SimulationDiverged, RunInterrupted) as exc:
-            trace, stop = exc.trace, exc
+        outcome = trial.run(session, progress=lambda done, _: update(done))
     with interrupts.held():
-        figures = {
-            **run_summary(trace),
-            "diverged": isinstance(stop, SimulationDiverged),
-            "interrupted": isinstance(stop, RunInterrupted),
-            "message": None if stop is None else str(stop),
-        }
-        _write_outputs(trace, record, json_path, figures)
-    if isinstance(stop, RunInterrupted):
-        written = [str(p) for p in (record, json_path) if p is not None]
-        kept = f"are in {', '.join(written)}" if written else "were not asked for (--json)"
-        raise KeyboardInterrupt(
-            f"stopped at t = {len(trace.time) * config.sim.sample_dt:.1f} s; "
-            f"the {len(trace.time)} samples before it {kept}"
-        ) from stop.__cause__
-    if stop is not None:
-        raise stop
-    _print_summary(figures, _console(json_path))
+        written = trial.write(outcome, record, json_path)
+    outcome.raise_stop(written)
+    _print_summary(outcome.figures, _console(json_path))
     if record is not None:
         stderr.print(f"recording: {record}")
         if spawn:

@@ -48,7 +48,7 @@ from pathlib import Path
 import numpy as np
 
 from skillsim import mentors, metrics
-from skillsim.config import GuidanceConfig
+from skillsim.config import ConfigError, GuidanceConfig, replace
 from skillsim.policy import (
     GUIDANCE,
     ForceCommand,
@@ -310,6 +310,23 @@ class RandomGuidance(GuidancePolicy):
     def command(self, observation: Observation) -> ServoCommand:
         limit = self.config.random_force_n
         return ForceCommand(self.rng.uniform(-limit, limit, 3))
+
+
+def guidance_overrides(
+    mentor: str, stiffness: float | None, damping: float | None, weights: str | Path | None
+) -> GuidanceConfig:
+    """The guidance config with the command-line overrides; errors name the flag."""
+    config = GuidanceConfig(mentor=mentor, weights=str(weights or ""))
+    for flag, key, value in (
+        ("--stiffness", "stiffness_n_m", None if stiffness is None else (stiffness,) * 3),
+        ("--damping", "damping_ns_m", damping),
+    ):
+        if value is not None:
+            try:
+                config = replace(config, "guidance", **{key: value})
+            except ConfigError as exc:
+                raise ConfigError(f"{flag}: {exc}") from None
+    return config
 
 
 GUIDANCE.update(

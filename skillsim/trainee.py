@@ -28,7 +28,7 @@ import dataclasses
 import mujoco
 import numpy as np
 
-from skillsim.config import HandProfile, SimConfig
+from skillsim.config import ConfigError, HandProfile, SimConfig, replace
 
 
 def non_dominant(dominant: HandProfile) -> HandProfile:
@@ -223,3 +223,40 @@ class Trainee:
         ramp = start + self._ramp * (self._intent - start)
         force = self.involuntary_force[index * steps : (index + 1) * steps]
         return ramp + force / p.stiffness_n_m
+
+
+#: command-line override -> (HandProfile field, factor from the CLI unit to SI)
+HAND_FLAGS: dict[str, tuple[str, float]] = {
+    "tremor_amp": ("tremor_amp_m", 1e-3),
+    "tremor_hz": ("tremor_hz", 1.0),
+    "noise": ("noise_amp_m", 1e-3),
+    "delay": ("delay_s", 1.0),
+}
+
+
+def hand_overrides(
+    base: HandProfile, flags: dict[str, float | None], params: tuple[str, ...]
+) -> HandProfile:
+    """``base`` with the command-line hand overrides applied: the unit-converted shortcut
+    ``flags`` first, then ``--hand-param KEY=VALUE`` (SI). Errors name the flag."""
+    for flag, value in flags.items():
+        if value is None:
+            continue
+        field, factor = HAND_FLAGS[flag]
+        try:
+            base = replace(base, "hand", **{field: value * factor})
+        except ConfigError as exc:
+            raise ConfigError(f"--{flag.replace('_', '-')} {value}: {exc}") from None
+    for param in params:
+        key, sep, text = param.partition("=")
+        try:
+            value = float(text)
+        except ValueError:
+            value = None
+        if not sep or value is None:
+            raise ConfigError(f"--hand-param {param!r}: expected KEY=NUMBER, e.g. jerk_amp_m=5e-4")
+        try:
+            base = replace(base, "hand", **{key.strip(): value})
+        except ConfigError as exc:
+            raise ConfigError(f"--hand-param {param!r}: {exc}") from None
+    return base

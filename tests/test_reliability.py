@@ -230,9 +230,9 @@ def test_random_scenario_files_raise_only_our_one_line_error(tmp_path, document,
     hand=st.sampled_from(sorted(PROFILES)),
 )
 def test_random_hand_parameters_raise_only_our_one_line_error(key, value, hand):
-    from skillsim.cli import resolve_hand
+    from skillsim.trainee import hand_overrides
 
     try:
-        resolve_hand(PROFILES[hand], {}, (f"{key}={value}",))
+        hand_overrides(PROFILES[hand], {}, (f"{key}={value}",))
     except SkillsimError as exc:
         assert "\n" not in str(exc) and str(exc)

@@ -7,7 +7,6 @@ Bad input ends with a one-line ``skillsim: error: ...`` on stderr and exit code 
 from __future__ import annotations
 
 import contextlib
-import dataclasses
 import math
 import os
 import shutil
@@ -277,29 +276,6 @@ def _progress(label: str, unit: str, total: int) -> Iterator[Callable[..., None]
     yield update
 
 
-def _synthetic_trials(
-    seed: int, subjects: int, test_subjects: int, workers: int, use_cache: bool
-) -> dict[str, tuple[Any, list]]:
-    """split -> (cohort config, trials) of the default synthetic data set (subjects per class;
-    the validation cohort is a sixth of the training one, at least 4)."""
-    from skillsim import cohort
-
-    # the split names seed the cohorts: renaming one changes its subjects
-    sizes = {"train": subjects, "val": max(4, subjects // 6), "test": test_subjects}
-    out = {}
-    for split, count in sizes.items():
-        config = cohort.CohortConfig(subjects_per_class=count, seed=seed, split=split)
-        with _progress(f"simulating {split} cohort", "trials", cohort.n_trials(config)) as update:
-            trials = cohort.generate(
-                config,
-                workers=workers,
-                use_cache=use_cache,
-                progress=lambda done, _, update=update: update(done),
-            )
-        out[split] = (config, trials)
-    return out
-
-
 @cli.command()
 @click.option(
     "--data",
@@ -369,11 +345,10 @@ def train(
     no_cache: bool,
 ) -> None:
     """Train SkillNet and write a checkpoint with its JSON."""
+    from skillsim import cohort
     from skillsim.skillnet import train as training
     from skillsim.skillnet.checkpoint import save_checkpoint
-    from skillsim.skillnet.data import DataError, describe, read_jigsaws
-    from skillsim.skillnet.model import SkillNetConfig
-    from skillsim.skillnet.train import compare, cross_validate
+    from skillsim.skillnet.data import parse_columns, read_jigsaws
 
     if out.exists() and not out.is_dir():
         raise SkillsimError(f"--out {out}: is a file; expected a folder")
@@ -381,76 +356,50 @@ def train(
         raise SkillsimError(f"--out {out}: folder {out.parent} does not exist")
     check_folder(out)
     config = training.TrainConfig(seed=seed, **({"epochs": epochs} if epochs else {}))
-    window = SkillNetConfig().window
 
-    def fit(train_trials: list, val_trials: list, label: str, disjoint_by: str = "subject"):
+    def fit(train_trials: list, val_trials: list, label: str, disjoint_by: str):
         with _progress(f"training {label}", "epochs", config.epochs) as update:
-
-            def show(epoch: int, total: int, figures: dict[str, float]) -> None:
-                status = f"val loss {figures['val_loss']:.3f} acc {figures['val_accuracy']:.3f}"
-                update(epoch, status)
-
             return training.train(
-                train_trials, val_trials, config=config, progress=show, disjoint_by=disjoint_by
+                train_trials,
+                val_trials,
+                config=config,
+                progress=lambda epoch, _, f: update(
+                    epoch, f"val loss {f['val_loss']:.3f} acc {f['val_accuracy']:.3f}"
+                ),
+                disjoint_by=disjoint_by,
             )
 
     if data_spec == "synthetic":
-        sets = _synthetic_trials(seed, subjects, test_subjects, workers, not no_cache)
-        (_, train_set), (_, val_set), (_, test_set) = sets.values()
-        description = {
-            "source": "synthetic",
-            **{
-                {"val": "validation"}.get(split, split): {
-                    **describe(trials, window, config.stride),
-                    "cohort": to_dict(cohort_config),
-                }
-                for split, (cohort_config, trials) in sets.items()
-            },
-        }
-        model, history = fit(train_set, val_set, "SkillNet")
-        metrics = compare(model, train_set, test_set, config.stride)
-        rows = [("held-out subjects", metrics)]
+        sets = {}
+        for name, cohort_config in cohort.synthetic_splits(seed, subjects, test_subjects).items():
+            total = cohort.n_trials(cohort_config)
+            with _progress(f"simulating {name} cohort", "trials", total) as update:
+                trials = cohort.generate(
+                    cohort_config, workers, lambda done, _: update(done), not no_cache
+                )
+            sets[name] = (to_dict(cohort_config), trials)
+        run = training.train_held_out(sets, config, fit)
     elif data_spec.startswith("jigsaws:"):
-        try:
-            xyz = tuple(int(c) for c in columns.split(","))
-        except ValueError:
-            xyz = ()
-        if len(xyz) != 3 or not all(1 <= c <= 76 for c in xyz):
-            raise SkillsimError(f"--columns {columns!r}: expected three column numbers 1-76")
-        trials = read_jigsaws(Path(data_spec.removeprefix("jigsaws:")), xyz)  # type: ignore[arg-type]
-        description = {
-            "source": data_spec,
-            "split": split,
-            "all": describe(trials, window, config.stride),
-        }
-        try:
-            model, history, metrics = cross_validate(
-                trials,
-                split,
-                lambda fit_part, val_part, name: fit(fit_part, val_part, name, "name"),
-                config.stride,
-            )
-        except DataError as exc:
-            raise DataError(f"--data {data_spec}: {exc}") from None
-        rows = [(r["fold"], r) for r in metrics["folds"]] + [("mean over folds", metrics["mean"])]
+        xyz = parse_columns(columns)
+        trials = read_jigsaws(Path(data_spec.removeprefix("jigsaws:")), xyz)
+        run = training.train_folds(trials, split, data_spec, config, fit)
     else:
         raise SkillsimError(f"--data {data_spec!r}: expected 'synthetic' or 'jigsaws:PATH'")
-    meta = {
-        "train": to_dict(config),
-        "data": description,
-        "metrics": metrics,
-        "history": dataclasses.asdict(history),
-        "command": "skillsim " + " ".join(sys.argv[1:]),
-    }
+    meta = run.meta(config, "skillsim " + " ".join(sys.argv[1:]))
     with interrupts.held():
         weights, info = write_folder(
-            out, lambda folder: list(save_checkpoint(model, folder / "skillnet", meta))
+            out, lambda folder: list(save_checkpoint(run.model, folder / "skillnet", meta))
         )
+    _print_accuracies(run.rows, report)
+    stderr.print(f"checkpoint: {weights} (+ {info.name}); best epoch {run.history.best_epoch}")
+
+
+def _print_accuracies(rows: list[tuple[str, dict[str, Any]]], reference: bool) -> None:
     table = Table(title="SkillNet held-out accuracy")
     for column in ("evaluation", "classifier", "window acc.", "subject acc.", "windows"):
         table.add_column(column)
     for name, result in rows:
-        for classifier in ("skillnet", "reference") if report else ("skillnet",):
+        for classifier in ("skillnet", "reference") if reference else ("skillnet",):
             r = result[classifier]
             table.add_row(
                 name,
@@ -460,7 +409,6 @@ def train(
                 str(r.get("windows", "")),
             )
     stdout.print(table)
-    stderr.print(f"checkpoint: {weights} (+ {info.name}); best epoch {history.best_epoch}")
 
 
 def _load_weights(path: Path | None):

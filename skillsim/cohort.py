@@ -212,6 +212,18 @@ def cache_key(config: CohortConfig) -> str:
     return hashlib.sha256(data.encode()).hexdigest()[:16]
 
 
+def synthetic_splits(seed: int, subjects: int, test_subjects: int) -> dict[str, CohortConfig]:
+    """The cohorts of the default synthetic data set, split name -> config: ``subjects`` and
+    ``test_subjects`` per class for training and testing, and a validation cohort a sixth of
+    the training one (at least 4). The split names seed the cohorts: renaming one changes its
+    subjects."""
+    sizes = {"train": subjects, "val": max(4, subjects // 6), "test": test_subjects}
+    return {
+        split: CohortConfig(subjects_per_class=count, seed=seed, split=split)
+        for split, count in sizes.items()
+    }
+
+
 def generate(
     config: CohortConfig,
     workers: int = 1,

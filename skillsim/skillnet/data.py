@@ -300,6 +300,17 @@ def _folds(trials, key, kind: str) -> list[tuple[str, list[int], list[int]]]:
     ]
 
 
+def parse_columns(text: str) -> tuple[int, int, int]:
+    """The one-based x, y, z kinematics columns ``"20,21,22"`` of a JIGSAWS file."""
+    try:
+        xyz = tuple(int(c) for c in text.split(","))
+    except ValueError:
+        xyz = ()
+    if len(xyz) != 3 or not all(1 <= c <= JIGSAWS_COLUMNS for c in xyz):
+        raise DataError(f"--columns {text!r}: expected three column numbers 1-{JIGSAWS_COLUMNS}")
+    return xyz  # type: ignore[return-value]
+
+
 def read_positions(path: Path, window: int) -> np.ndarray:
     """Positions (T, 3) m at 30 Hz from a ``.npy`` array or a ``.csv`` file (x, y, z columns,
     an optional header line); checked with :func:`check_positions`."""

@@ -17,11 +17,13 @@ import numpy as np
 import torch
 from torch import nn
 
+from skillsim.config import to_dict
 from skillsim.skillnet.data import (
     AXIS_PERMUTATIONS,
     DataError,
     Trial,
     WindowSet,
+    describe,
     folds,
     random_rotations,
     windows_of,
@@ -239,3 +241,74 @@ def train(
     model.load_state_dict(best_state)
     model.eval()
     return model, history
+
+
+#: how a run trains one model: ``fit(fit_trials, validation_trials, label, disjoint_by)``
+Fit = Callable[[list[Trial], list[Trial], str, str], tuple[SkillNet, History]]
+
+
+@dataclasses.dataclass
+class TrainingRun:
+    """A trained model with what a checkpoint records of its training: the data's
+    ``description``, the held-out ``metrics`` and the ``rows`` of the accuracy table
+    (evaluation name, {"skillnet": ..., "reference": ...})."""
+
+    model: SkillNet
+    history: History
+    description: dict[str, Any]
+    metrics: dict[str, Any]
+    rows: list[tuple[str, dict[str, Any]]]
+
+    def meta(self, config: TrainConfig, command: str) -> dict[str, Any]:
+        """The checkpoint's metadata (its JSON beside the weights, less the model config)."""
+        return {
+            "train": to_dict(config),
+            "data": self.description,
+            "metrics": self.metrics,
+            "history": dataclasses.asdict(self.history),
+            "command": command,
+        }
+
+
+def train_held_out(
+    sets: dict[str, tuple[dict[str, Any], list[Trial]]], config: TrainConfig, fit: Fit
+) -> TrainingRun:
+    """Train on ``sets["train"]``, validate on ``sets["val"]`` and test on ``sets["test"]``
+    (held-out subjects); ``sets`` maps split -> (its cohort's config, its trials)."""
+    window = SkillNetConfig().window
+    description = {
+        "source": "synthetic",
+        **{
+            {"val": "validation"}.get(split, split): {
+                **describe(trials, window, config.stride),
+                "cohort": cohort_config,
+            }
+            for split, (cohort_config, trials) in sets.items()
+        },
+    }
+    train_set, val_set, test_set = (sets[k][1] for k in ("train", "val", "test"))
+    model, history = fit(train_set, val_set, "SkillNet", "subject")
+    metrics = compare(model, train_set, test_set, config.stride)
+    return TrainingRun(model, history, description, metrics, [("held-out subjects", metrics)])
+
+
+def train_folds(
+    trials: Sequence[Trial], split: str, source: str, config: TrainConfig, fit: Fit
+) -> TrainingRun:
+    """Cross-validate on the ``split`` folds of a JIGSAWS data set (``source`` names it)."""
+    description = {
+        "source": source,
+        "split": split,
+        "all": describe(trials, SkillNetConfig().window, config.stride),
+    }
+    try:
+        model, history, metrics = cross_validate(
+            trials,
+            split,
+            lambda fit_part, val_part, name: fit(fit_part, val_part, name, "name"),
+            config.stride,
+        )
+    except DataError as exc:
+        raise DataError(f"--data {source}: {exc}") from None
+    rows = [(r["fold"], r) for r in metrics["folds"]] + [("mean over folds", metrics["mean"])]
+    return TrainingRun(model, history, description, metrics, rows)

@@ -20,7 +20,6 @@ from typing import Any
 
 import click
 import mujoco
-import numpy as np
 from rich import box
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
@@ -454,8 +453,8 @@ def assess(
 ) -> None:
     """Expert probability of 20 s windows: of a simulated trial, or of FILE (.csv or .npy,
     T x 3 positions in m at 30 Hz). The overall figure is the mean over the windows."""
-    from skillsim.skillnet.data import check_positions, read_positions, sliding_windows
-    from skillsim.skillnet.model import expert_probability
+    from skillsim.skillnet.data import assess as assess_windows
+    from skillsim.skillnet.data import check_positions, read_positions
 
     if file is not None and scenario is not None:
         raise SkillsimError("give either FILE or --scenario, not both")
@@ -470,30 +469,18 @@ def assess(
     check_outputs({"--json": json_path}, allow_stdout=("--json",))
     if file is None:
         positions = check_positions(run_session(config).measured, window, f"--scenario {scenario}")
-    windows = sliding_windows(positions, window, stride)
-    probs = expert_probability(model, windows)
-    rate = model.config.rate_hz
-    rows = [
-        {
-            "start_s": k * stride / rate,
-            "end_s": (k * stride + window) / rate,
-            "expert_prob": float(p),
-        }
-        for k, p in enumerate(probs)
-    ]
-    overall = float(np.mean(probs))
+    result = assess_windows(model, positions, stride)
     table = Table(title=f"SkillNet assessment · {source}")
     for column in ("window", "from (s)", "to (s)", "expert probability"):
         table.add_column(column, justify="right")
-    for k, row in enumerate(rows):
+    for k, row in enumerate(result["windows"]):
         table.add_row(
             str(k + 1), f"{row['start_s']:.1f}", f"{row['end_s']:.1f}", f"{row['expert_prob']:.3f}"
         )
-    table.add_row("overall", "", "", f"{overall:.3f}")
+    table.add_row("overall", "", "", f"{result['expert_prob']:.3f}")
     _console(json_path).print(table)
     if json_path is not None:
-        result = {"expert_prob": overall, "windows": rows, "source": source}
-        write_json(json_path, {**result, "weights": str(weights or "default")})
+        write_json(json_path, {**result, "source": source, "weights": str(weights or "default")})
 
 
 @cli.command()
@@ -535,44 +522,20 @@ def transfer(
 
     model, _ = _load_weights(weights)
     window, rate = model.config.window, model.config.rate_hz
-    task = scenario_mod.load(scenario)
-    config = trial_config(task, hand, seed=seed, duration_s=max(1.0, start + window / rate))
-    if config.n_samples > task.timing.duration_s / config.sim.sample_dt + 1e-9:
-        raise SkillsimError(
-            f"--start {start:g}: the window must end within the scenario's "
-            f"{task.timing.duration_s:g} s"
-        )
+    config = transfer_mod.trainee_config(
+        scenario_mod.load(scenario), hand, seed, start, window, rate
+    )
     method_config = PaperTransferConfig() if method == "paper" else SkillTransferConfig()
     engine = transfer_mod.make_transfer(model, mentors.load(mentor, window), method_config)
     _check_outputs(record, json_path)
-    first = round(start * rate)
     with _progress("simulating the trainee", "samples", config.n_samples) as update:
         trace = run_session(config, progress=lambda done, _: update(done))
+    first = round(start * rate)
     trainee = trace.measured[first : first + window]
     figures = transfer_mod.evaluate(engine, trainee)
-    enhanced, lowpassed = figures.pop("enhanced"), figures.pop("lowpassed")
-    table = Table(title=f"skill transfer · {method} · {scenario} · {hand} hand · mentor {mentor}")
-    for column in ("measure", "N (trainee)", "C (enhanced)", "low-pass of N"):
-        table.add_column(column, justify="right")
-    windows = figures["windows"]
-    for key, label, fmt in (
-        ("expert_prob", "expert probability", "{:.3f}"),
-        ("apen", "approximate entropy", "{:.3f}"),
-        ("tremor_mm", "tremor energy (mm)", "{:.4f}"),
-        ("noise_mm", "noise energy (mm)", "{:.4f}"),
-        ("sparc", "SPARC", "{:.3f}"),
-        ("ldlj", "LDLJ", "{:.2f}"),
-    ):
-        table.add_row(label, *(fmt.format(windows[w][key]) for w in ("N", "C", "lowpass")))
-    console = _console(json_path)
-    console.print(table)
-    console.print(
-        f"skill enhancement {figures['skill_enhancement_pct']:+.1f} points "
-        f"(low-pass {figures['lowpass_enhancement_pct']:+.1f}, cutoff "
-        f"{figures['lowpass_cutoff_hz']:.2f} Hz) · max deviation "
-        f"{figures['max_deviation_mm']:.3f} mm · {figures['iterations']} iterations, "
-        f"stopped: {figures['stop_reason']}"
-    )
+    windows = {"N": trainee, "C": figures.pop("enhanced"), "lowpass": figures.pop("lowpassed")}
+    title = f"skill transfer · {method} · {scenario} · {hand} hand · mentor {mentor}"
+    _print_transfer(figures, title, _console(json_path))
     resolved = {
         "session": config_dict(config),
         "method": method,
@@ -585,13 +548,35 @@ def transfer(
         if record is not None:
             from skillsim import viz
 
-            viz.record_windows(
-                {"N": trainee, "C": enhanced, "lowpass": lowpassed}, rate, record, resolved
-            )
+            viz.record_windows(windows, rate, record, resolved)
             write_json(sidecar(record), resolved)
         if json_path is not None:
             result = {**figures, "method": method, "mentor": mentor, "config": resolved}
             write_json(json_path, result)
+
+
+def _print_transfer(figures: dict[str, Any], title: str, console: Console) -> None:
+    table = Table(title=title)
+    for column in ("measure", "N (trainee)", "C (enhanced)", "low-pass of N"):
+        table.add_column(column, justify="right")
+    for key, label, fmt in (
+        ("expert_prob", "expert probability", "{:.3f}"),
+        ("apen", "approximate entropy", "{:.3f}"),
+        ("tremor_mm", "tremor energy (mm)", "{:.4f}"),
+        ("noise_mm", "noise energy (mm)", "{:.4f}"),
+        ("sparc", "SPARC", "{:.3f}"),
+        ("ldlj", "LDLJ", "{:.2f}"),
+    ):
+        row = (fmt.format(figures["windows"][w][key]) for w in ("N", "C", "lowpass"))
+        table.add_row(label, *row)
+    console.print(table)
+    console.print(
+        f"skill enhancement {figures['skill_enhancement_pct']:+.1f} points "
+        f"(low-pass {figures['lowpass_enhancement_pct']:+.1f}, cutoff "
+        f"{figures['lowpass_cutoff_hz']:.2f} Hz) · max deviation "
+        f"{figures['max_deviation_mm']:.3f} mm · {figures['iterations']} iterations, "
+        f"stopped: {figures['stop_reason']}"
+    )
 
 
 @cli.command()
@@ -679,11 +664,21 @@ def compare_command(
                 write_folder(out, lambda folder: compare.write(partial, config, folder))
             kept = f"{out / 'results.csv'} keeps them, marked incomplete"
         raise KeyboardInterrupt(f"{finished} of {total} runs finished; {kept}") from exc.__cause__
+    _print_compare(rows, config)
+    if out is not None:
+        with interrupts.held():
+            written = write_folder(out, lambda folder: compare.write(rows, config, folder))
+        stderr.print(f"written: {', '.join(p.name for p in written)} in {out}")
+
+
+def _print_compare(rows: list[dict[str, Any]], config: Any) -> None:
+    from skillsim import compare
+
     summary = compare.table(rows)
     for hand in config.hands:
         table = Table(
             box=box.SIMPLE_HEAD,
-            title=f"{scenario} · {hand} hand · {seeds} paired seeds · mean ± std",
+            title=f"{config.scenario} · {hand} hand · {config.seeds} paired seeds · mean ± std",
         )
         table.add_column("measure")
         for policy in config.policies:
@@ -696,10 +691,6 @@ def compare_command(
                 *(f"{e[measure][0]:.3g}\n±{e[measure][1]:.2g}" for e in entries),
             )
         stdout.print(table)
-    if out is not None:
-        with interrupts.held():
-            written = write_folder(out, lambda folder: compare.write(rows, config, folder))
-        stderr.print(f"written: {', '.join(p.name for p in written)} in {out}")
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -43,7 +43,9 @@ import numpy as np
 import torch
 
 from skillsim import metrics
-from skillsim.config import PaperTransferConfig, SkillsimError, SkillTransferConfig
+from skillsim.config import ConfigError, PaperTransferConfig, SkillsimError, SkillTransferConfig
+from skillsim.scenario import Scenario
+from skillsim.session import SessionConfig, trial_config
 from skillsim.skillnet.data import DataError, check_positions
 from skillsim.skillnet.model import EXPERT, SkillNet
 
@@ -335,3 +337,18 @@ def evaluate(transfer: Transfer, trainee: np.ndarray) -> dict[str, object]:
         "enhanced": result.enhanced,
         "lowpassed": lowpassed,
     }
+
+
+def trainee_config(
+    task: Scenario, hand: str, seed: int, start_s: float, window: int, rate_hz: float
+) -> SessionConfig:
+    """The unguided trial of hand profile ``hand`` on ``task`` that ends with the ``window``
+    samples from ``start_s`` (the trainee window N of ``skillsim transfer``); the window must
+    end within the scenario."""
+    config = trial_config(task, hand, seed=seed, duration_s=max(1.0, start_s + window / rate_hz))
+    if config.n_samples > task.timing.duration_s / config.sim.sample_dt + 1e-9:
+        raise ConfigError(
+            f"--start {start_s:g}: the window must end within the scenario's "
+            f"{task.timing.duration_s:g} s"
+        )
+    return config

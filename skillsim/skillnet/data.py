@@ -1,4 +1,4 @@
-"""Trials, windows, augmentation and the JIGSAWS reader (numpy only; no simulator here).
+"""Trials, windows, augmentation, window assessment and the JIGSAWS reader (no simulator here).
 
 A trial is one recording of one subject: positions (T, 3) in metres at 30 Hz with a skill
 label. SkillNet sees windows of 600 samples (20 s) cut by a sliding window; augmentation
@@ -14,11 +14,12 @@ import dataclasses
 import itertools
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from skillsim.config import SkillsimError
-from skillsim.skillnet.model import EXPERT, NOVICE
+from skillsim.skillnet.model import EXPERT, NOVICE, SkillNet, expert_probability
 
 AXIS_PERMUTATIONS: tuple[tuple[int, int, int], ...] = tuple(itertools.permutations(range(3)))
 
@@ -350,3 +351,20 @@ def _all_numbers(line: str) -> bool:
     except ValueError:
         return False
     return True
+
+
+def assess(model: SkillNet, positions: np.ndarray, stride: int) -> dict[str, Any]:
+    """SkillNet's expert probability of the windows of ``positions`` (T, 3) m that start every
+    ``stride`` samples: ``windows``, one row each (``start_s``, ``end_s``, ``expert_prob``),
+    and ``expert_prob``, their mean."""
+    window, rate = model.config.window, model.config.rate_hz
+    probs = expert_probability(model, sliding_windows(positions, window, stride))
+    rows = [
+        {
+            "start_s": k * stride / rate,
+            "end_s": (k * stride + window) / rate,
+            "expert_prob": float(p),
+        }
+        for k, p in enumerate(probs)
+    ]
+    return {"expert_prob": float(np.mean(probs)), "windows": rows}

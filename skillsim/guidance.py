@@ -6,12 +6,8 @@ transferred into C (``config.paper``); the next reference is Ĉ[t+1] = 2 C[t] - 
 probability of N; the servo applies F = eps K (Ĉ[t+1] - x_enc) (Eq. 7) at every physics step
 against the current encoder reading, the reference held for the sample period.
 Stability: with C ≈ N, F ≈ eps K (N[t] - N[t-1]) ≈ eps K dt v pushes the hand along its own
-motion, a negative damping of eps K dt (dt = sample period). The hand's damping B_h
-dissipates B_h v^2, so the estimate is: unstable once eps K > B_h / dt, about
-6.5 N s/m x 30 Hz ≈ 200 N/m for the default hand (the prototype in design.md §2 found 200).
-The spring's own restoring part moves the real limit up: ``skillsim reproduce`` measured
-K = 400 N/m bounded but with +72 % tracking error, and K >= 1500 N/m diverging in 10 of 10
-left-hand runs (stopped by the session's growing-energy guard).
+motion, a negative damping of eps K dt (dt = sample period): against the hand's damping B_h
+it is unstable once eps K > B_h / dt (the session's growing-energy guard stops such runs).
 
 ``skill`` (the product's). The same structure (SkillNet transfer -> reference -> variable
 impedance scaled by eps), made stable and useful without knowing the target path:
@@ -27,13 +23,11 @@ impedance scaled by eps), made stable and useful without knowing the target path
 * F = eps [K_s (r - x_enc) + B (v_vol - v_enc)]: the damper acts on the motion above the
   voluntary band (tremor, jitter), not on the voluntary motion; K_s =
   ``skill_stiffness_n_m`` pulls toward the enhanced path.
-* Gains: B = 40 N s/m with the cutoff at 8 Hz (just below the tremor band); chosen on
-  left-hand squiggly seeds 2-5 (tremor energy -29 %, tracking error +9 %, mean force
-  0.08 N). A spring to C does not help: in 8-12 Hz the hand and stylus are mass-dominated
-  (K_h - w^2 M < 0), so a stiffness lowers the impedance the tremor force meets; measured on
-  the same seeds, K_s = 20 / 100 N/m gave tremor -26 / -25 % and tracking error +9 / +15 %.
-  K_s = 0 by default: the transfer then sets eps (SkillNet on N) and the recorded reference
-  C, not the force's direction; ``skillsim reproduce`` reports both settings.
+* K_s = 0 by default: in 8-12 Hz the hand and stylus are mass-dominated (K_h - w^2 M < 0),
+  so a stiffness lowers the impedance the tremor force meets. The transfer then sets eps
+  (SkillNet on N) and the recorded reference C, not the force's direction.
+
+How the gains were chosen and what each setting measured: ``docs/guidance.md``.
 
 ``damping``: a viscous field F = -B v_enc, the classic reference. ``canceller``: a
 band-limited tremor canceller. ``fixture``: a virtual fixture toward the known path (an

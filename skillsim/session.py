@@ -62,8 +62,9 @@ ENERGY_WINDOW_S = 1.0
 
 class SimulationDiverged(SkillsimError):
     """The loop went unstable (non-finite state, MuJoCo's bad-acceleration warning, a joint
-    above ``MAX_JOINT_SPEED`` or the stylus ``MAX_TRACKING_ERROR_M`` off the target);
-    ``trace`` holds the samples so far."""
+    above ``MAX_JOINT_SPEED``, the stylus ``MAX_TRACKING_ERROR_M`` off the target, or more
+    than ``MAX_INJECTED_ENERGY_J`` fed into the hand within ``ENERGY_WINDOW_S``: growing
+    energy); ``trace`` holds the samples so far."""
 
     def __init__(self, message: str, trace: Trace) -> None:
         super().__init__(message)

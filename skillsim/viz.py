@@ -39,6 +39,16 @@ from skillsim.scenario import PATH_OUTLINE_POINTS
 from skillsim.trace import Trace
 
 ARROW_M_PER_N = 0.01
+#: one colour per thing shown (RGB), in the 3-D view and the plots
+PALETTE = {
+    "target": [90, 200, 90],
+    "measured": [230, 80, 60],
+    "true": [240, 200, 60],
+    "hand": [80, 140, 240],
+    "enhanced": [60, 220, 220],
+    "reference": [250, 250, 250],
+    "device": [230, 60, 200],
+}
 MOVING_BODIES = ("turret", "upper_arm", "coupler", "forearm", "stylus")
 
 
@@ -121,7 +131,7 @@ def record_windows(
 ) -> None:
     """Write named windows (T, 3) m (e.g. N, C and the low-pass reference of one transfer) as a
     Rerun recording: a 3-D line strip each and their x, y, z in mm over time."""
-    colors = [[230, 80, 60], [60, 220, 220], [240, 200, 60], [90, 200, 90]]
+    colors = [PALETTE[name] for name in ("measured", "enhanced", "true", "target")]
     rec, stream = _recording("skillsim-transfer")
     rec.log("config", rr.TextDocument(json.dumps(config, indent=2)), static=True)
     rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
@@ -168,7 +178,7 @@ def _save(rec: rr.RecordingStream, stream: rr.BinaryStream, path: Path) -> None:
 
 
 def _log_trace(rec: rr.RecordingStream, trace: Trace, config: dict[str, Any]) -> None:
-    scenario = trace.config.scenario
+    """Every entity family of a trial's recording (the module docstring's table)."""
     times = rr.TimeColumn("sim_time", duration=trace.time)
     rec.log(
         "config",
@@ -176,63 +186,91 @@ def _log_trace(rec: rr.RecordingStream, trace: Trace, config: dict[str, Any]) ->
         static=True,
     )
     rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    _log_target(rec, trace, times)
+    _log_stylus(rec, trace, times)
+    _log_guidance(rec, trace)
+    _log_forces(rec, trace, times)
+    _log_arm(rec, trace, times)
+    _log_plots(rec, trace, times)
+
+
+def _log_points(
+    rec: rr.RecordingStream,
+    entity: str,
+    times: rr.TimeColumn,
+    positions: np.ndarray,
+    color: list[int],
+    radius: float,
+) -> None:
+    """A moving point: its style once, its positions (N, 3) m as a column."""
+    rec.log(entity, rr.Points3D.from_fields(radii=[radius], colors=[color]), static=True)
+    rec.send_columns(entity, indexes=[times], columns=rr.Points3D.columns(positions=positions))
+
+
+def _log_series(
+    rec: rr.RecordingStream,
+    entity: str,
+    times: rr.TimeColumn,
+    values: np.ndarray,
+    names: list[str],
+) -> None:
+    """Plotted lines: their names once, the values (N, lines) as a column."""
+    rec.log(entity, rr.SeriesLines(names=names), static=True)
+    rec.send_columns(entity, indexes=[times], columns=rr.Scalars.columns(scalars=values))
+
+
+def _log_target(rec: rr.RecordingStream, trace: Trace, times: rr.TimeColumn) -> None:
+    outline = trace.config.scenario.path_points(PATH_OUTLINE_POINTS)
     rec.log(
         "world/target/path",
-        rr.LineStrips3D(
-            [scenario.path_points(PATH_OUTLINE_POINTS)], radii=[0.0006], colors=[[90, 200, 90]]
-        ),
+        rr.LineStrips3D([outline], radii=[0.0006], colors=[PALETTE["target"]]),
         static=True,
     )
+    _log_points(rec, "world/target/point", times, trace.target, PALETTE["target"], 0.002)
 
-    def points(entity: str, positions: np.ndarray, color: list[int], radius: float) -> None:
-        rec.log(entity, rr.Points3D.from_fields(radii=[radius], colors=[color]), static=True)
-        rec.send_columns(entity, indexes=[times], columns=rr.Points3D.columns(positions=positions))
 
-    points("world/target/point", trace.target, [90, 200, 90], 0.002)
-    points("world/stylus/measured", trace.measured, [230, 80, 60], 0.0015)
-    points("world/stylus/true", trace.true, [240, 200, 60], 0.0012)
-    points("world/hand/intent", trace.intent, [80, 140, 240], 0.0012)
-    guided = np.isfinite(trace.novice_prob)
-    if guided.any():
-        guided_times = rr.TimeColumn("sim_time", duration=trace.time[guided])
-        for entity, positions, color in (
-            ("world/guidance/enhanced", trace.enhanced, [60, 220, 220]),
-            ("world/guidance/reference", trace.reference, [250, 250, 250]),
-        ):
-            rec.log(entity, rr.Points3D.from_fields(radii=[0.0012], colors=[color]), static=True)
-            rec.send_columns(
-                entity,
-                indexes=[guided_times],
-                columns=rr.Points3D.columns(positions=positions[guided]),
-            )
-        for entity, values, names in (
-            ("plots/novice_prob", trace.novice_prob[guided, None], ["novice probability (eps)"]),
-            ("plots/deviation_mm", 1e3 * trace.deviation[guided, None], ["max |C - N|"]),
-        ):
-            rec.log(entity, rr.SeriesLines(names=names), static=True)
-            rec.send_columns(
-                entity, indexes=[guided_times], columns=rr.Scalars.columns(scalars=values)
-            )
-    for name, positions, color in (
-        ("measured", trace.measured, [230, 80, 60]),
-        ("true", trace.true, [240, 200, 60]),
+def _log_stylus(rec: rr.RecordingStream, trace: Trace, times: rr.TimeColumn) -> None:
+    for name, positions, radius in (
+        ("measured", trace.measured, 0.0015),
+        ("true", trace.true, 0.0012),
     ):
+        _log_points(rec, f"world/stylus/{name}", times, positions, PALETTE[name], radius)
         rec.log(
             f"world/stylus/{name}/trajectory",
-            rr.LineStrips3D([positions], radii=[0.0003], colors=[color]),
+            rr.LineStrips3D([positions], radii=[0.0003], colors=[PALETTE[name]]),
             static=True,
         )
-    for name, force, color in (
-        ("device", trace.device_force, [230, 60, 200]),
-        ("hand", trace.hand_force, [80, 140, 240]),
-    ):
+    _log_points(rec, "world/hand/intent", times, trace.intent, PALETTE["hand"], 0.0012)
+
+
+def _log_guidance(rec: rr.RecordingStream, trace: Trace) -> None:
+    """C[t], Ĉ[t+1], ε and the deviation at the guided samples (nothing for an unguided run)."""
+    guided = np.isfinite(trace.novice_prob)
+    if not guided.any():
+        return
+    times = rr.TimeColumn("sim_time", duration=trace.time[guided])
+    for name, positions in (("enhanced", trace.enhanced), ("reference", trace.reference)):
+        entity = f"world/guidance/{name}"
+        _log_points(rec, entity, times, positions[guided], PALETTE[name], 0.0012)
+    novice = trace.novice_prob[guided, None]
+    _log_series(rec, "plots/novice_prob", times, novice, ["novice probability (eps)"])
+    deviation = 1e3 * trace.deviation[guided, None]
+    _log_series(rec, "plots/deviation_mm", times, deviation, ["max |C - N|"])
+
+
+def _log_forces(rec: rr.RecordingStream, trace: Trace, times: rr.TimeColumn) -> None:
+    for name, force in (("device", trace.device_force), ("hand", trace.hand_force)):
         entity = f"world/force/{name}"
-        rec.log(entity, rr.Arrows3D.from_fields(colors=[color], radii=[0.0008]), static=True)
+        style = rr.Arrows3D.from_fields(colors=[PALETTE[name]], radii=[0.0008])
+        rec.log(entity, style, static=True)
         rec.send_columns(
             entity,
             indexes=[times],
             columns=rr.Arrows3D.columns(origins=trace.true, vectors=ARROW_M_PER_N * force),
         )
+
+
+def _log_arm(rec: rr.RecordingStream, trace: Trace, times: rr.TimeColumn) -> None:
     model, poses = _body_poses(trace.joint_angles)
     _log_geometry(rec, model)
     for body, pose in poses.items():
@@ -241,23 +279,15 @@ def _log_trace(rec: rr.RecordingStream, trace: Trace, config: dict[str, Any]) ->
             indexes=[times],
             columns=rr.Transform3D.columns(translation=pose[:, :3], quaternion=pose[:, 3:]),
         )
-    scalars = {
-        "plots/tracking_error_mm": (
-            1e3 * np.linalg.norm(trace.measured - trace.target, axis=1)[:, None],
-            ["tracking error"],
-        ),
-        "plots/force_n": (
-            np.stack(
-                [
-                    np.linalg.norm(trace.device_force, axis=1),
-                    np.linalg.norm(trace.hand_force, axis=1),
-                ],
-                axis=1,
-            ),
-            ["device", "hand"],
-        ),
-        "plots/joint_angles_deg": (np.degrees(trace.joint_angles), ["q1", "q2", "q3"]),
-    }
-    for entity, (values, names) in scalars.items():
-        rec.log(entity, rr.SeriesLines(names=names), static=True)
-        rec.send_columns(entity, indexes=[times], columns=rr.Scalars.columns(scalars=values))
+
+
+def _log_plots(rec: rr.RecordingStream, trace: Trace, times: rr.TimeColumn) -> None:
+    error_mm = 1e3 * np.linalg.norm(trace.measured - trace.target, axis=1)[:, None]
+    _log_series(rec, "plots/tracking_error_mm", times, error_mm, ["tracking error"])
+    forces = np.stack(
+        [np.linalg.norm(trace.device_force, axis=1), np.linalg.norm(trace.hand_force, axis=1)],
+        axis=1,
+    )
+    _log_series(rec, "plots/force_n", times, forces, ["device", "hand"])
+    angles = np.degrees(trace.joint_angles)
+    _log_series(rec, "plots/joint_angles_deg", times, angles, ["q1", "q2", "q3"])

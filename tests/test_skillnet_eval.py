@@ -53,7 +53,7 @@ def test_held_out_accuracy_is_pinned_and_at_least_the_reference(model, held_out,
     # the reference has 8 parameters: the first 40 training subjects per class are plenty
     # (`skillsim train --report` fits it on all 150 and gets the same 0.92)
     train = cohort.generate(cohort.CohortConfig(subjects_per_class=40, split="train"), workers=2)
-    reference = reference_accuracy(train, held_out)
+    reference = reference_accuracy(train, held_out, WINDOW)
     assert skillnet["window_accuracy"] >= reference["window_accuracy"]
     assert skillnet["subject_accuracy"] >= reference["subject_accuracy"]
     # and against the reference fitted on all 150 training subjects, recorded at training time

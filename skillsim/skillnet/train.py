@@ -164,6 +164,41 @@ def _augment(x: np.ndarray, rng: np.random.Generator, rotations: bool) -> np.nda
     return out
 
 
+def _train_epoch(
+    model: SkillNet,
+    optimiser: torch.optim.Optimizer,
+    loss_fn: nn.Module,
+    fit: WindowSet,
+    rng: np.random.Generator,
+    config: TrainConfig,
+) -> float:
+    """One pass over the training windows in a random order, each batch augmented; returns
+    the mean training loss."""
+    model.train()
+    order = rng.permutation(len(fit.y))
+    total = 0.0
+    for start in range(0, len(order), config.batch_size):
+        idx = order[start : start + config.batch_size]
+        xb = torch.as_tensor(_augment(fit.x[idx], rng, config.rotations), dtype=torch.float32)
+        yb = torch.as_tensor(fit.y[idx], dtype=torch.long)
+        optimiser.zero_grad()
+        loss = loss_fn(model(xb).logits, yb)
+        loss.backward()
+        optimiser.step()
+        total += loss.item() * len(idx)
+    return total / len(order)
+
+
+def _validate(
+    model: SkillNet, loss_fn: nn.Module, x: torch.Tensor, y: torch.Tensor
+) -> tuple[float, float]:
+    """Validation loss and window accuracy, in eval mode."""
+    model.eval()
+    with torch.no_grad():
+        logits = torch.cat([model(x[i : i + 512]).logits for i in range(0, len(x), 512)])
+        return float(loss_fn(logits, y)), float((logits.argmax(dim=1) == y).float().mean())
+
+
 def train(
     train_trials: Sequence[Trial],
     val_trials: Sequence[Trial],
@@ -200,26 +235,9 @@ def train(
     val_x = torch.as_tensor(val.x)
     val_y = torch.as_tensor(val.y, dtype=torch.long)
     for epoch in range(1, config.epochs + 1):
-        model.train()
-        order = rng.permutation(len(fit.y))
-        total = 0.0
-        for start in range(0, len(order), config.batch_size):
-            idx = order[start : start + config.batch_size]
-            xb = torch.as_tensor(_augment(fit.x[idx], rng, config.rotations), dtype=torch.float32)
-            yb = torch.as_tensor(fit.y[idx], dtype=torch.long)
-            optimiser.zero_grad()
-            loss = loss_fn(model(xb).logits, yb)
-            loss.backward()
-            optimiser.step()
-            total += loss.item() * len(idx)
-        model.eval()
-        with torch.no_grad():
-            val_logits = torch.cat(
-                [model(val_x[i : i + 512]).logits for i in range(0, len(val_x), 512)]
-            )
-            val_loss = float(loss_fn(val_logits, val_y))
-            val_acc = float((val_logits.argmax(dim=1) == val_y).float().mean())
-        history.train_loss.append(total / len(order))
+        train_loss = _train_epoch(model, optimiser, loss_fn, fit, rng, config)
+        val_loss, val_acc = _validate(model, loss_fn, val_x, val_y)
+        history.train_loss.append(train_loss)
         history.val_loss.append(val_loss)
         history.val_window_accuracy.append(val_acc)
         if val_loss < best_loss - 1e-6:
@@ -231,7 +249,7 @@ def train(
             progress(
                 epoch,
                 config.epochs,
-                {"train_loss": total / len(order), "val_loss": val_loss, "val_accuracy": val_acc},
+                {"train_loss": train_loss, "val_loss": val_loss, "val_accuracy": val_acc},
             )
         if waited >= config.patience:
             history.stopped_early = True

@@ -11,7 +11,6 @@ import csv
 import dataclasses
 import functools
 import math
-import os
 from collections.abc import Callable, Hashable
 from pathlib import Path
 from typing import Any
@@ -19,6 +18,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from skillsim import plots
 from skillsim import scenario as scenario_mod
 from skillsim.config import ConfigError, GuidanceConfig
 from skillsim.guidance import load_skillnet
@@ -219,17 +219,6 @@ def markdown(rows: list[dict[str, Any]], config: CompareConfig) -> str:
     return "\n".join(lines) + "\n"
 
 
-def pyplot():
-    """matplotlib's pyplot on the headless Agg backend (imported only when figures are made)."""
-    os.environ.setdefault("MPLBACKEND", "Agg")
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def write(rows: list[dict[str, Any]], config: CompareConfig, out: Path) -> list[Path]:
     """``results.csv``, ``summary.md`` and ``compare.png`` in the folder ``out``."""
     out.mkdir(parents=True, exist_ok=True)
@@ -240,21 +229,9 @@ def write(rows: list[dict[str, Any]], config: CompareConfig, out: Path) -> list[
         writer.writerows(rows)
     with writing(out / "summary.md") as path:
         path.write_text(markdown(rows, config))
-    plt = pyplot()
     summary_table = table(rows)
-    keys = list(summary_table)
-    if not keys:  # interrupted before any run finished: no figure to draw
+    if not summary_table:  # interrupted before any run finished: no figure to draw
         return [out / "results.csv", out / "summary.md"]
     shown = ("tracking_rmse_mm", "path_rmse_mm", "tremor_energy", "expert_prob", "mean_force_n")
-    fig, axes = plt.subplots(1, len(shown), figsize=(4 * len(shown), 4))
-    for ax, measure in zip(axes, shown, strict=True):
-        means = [summary_table[k][measure][0] for k in keys]
-        stds = [summary_table[k][measure][1] for k in keys]
-        ax.bar(range(len(keys)), means, yerr=np.nan_to_num(stds), capsize=3)
-        ax.set_xticks(range(len(keys)), [f"{p}\n{h}" for p, h in keys], fontsize=7, rotation=45)
-        ax.set_title(LABELS[measure])
-    fig.tight_layout()
-    with writing(out / "compare.png") as path:
-        fig.savefig(path, dpi=110)
-    plt.close(fig)
+    plots.compare_figure(summary_table, {m: LABELS[m] for m in shown}, out / "compare.png")
     return [out / "results.csv", out / "summary.md", out / "compare.png"]

@@ -27,10 +27,11 @@ from typing import Any
 
 import numpy as np
 
-from skillsim import cohort, compare, mentors, trainee
+from skillsim import cohort, compare, mentors, plots, scenario, trainee
 from skillsim.config import GuidanceConfig, PaperTransferConfig, SkillTransferConfig
 from skillsim.jobs import map_jobs
 from skillsim.outputs import to_json, writing
+from skillsim.scenario import PATH_OUTLINE_POINTS
 from skillsim.skillnet.data import sliding_windows
 from skillsim.skillnet.model import SkillNetConfig, expert_probability
 from skillsim.transfer import Transfer, evaluate, make_transfer
@@ -292,7 +293,8 @@ def closed_loop_experiment(config: ReproduceConfig) -> dict[str, Any]:
 
 
 def reproduce(model, config: ReproduceConfig, progress=print) -> dict[str, Any]:
-    """Run all four experiments; returns the JSON-ready results."""
+    """Run all four experiments; returns the results (JSON-ready but for ``trajectory``, the
+    arrays of the example trajectory figure)."""
     results: dict[str, Any] = {"config": dataclasses.asdict(config)}
     progress("transfer: simulating windows")
     sets = {
@@ -308,6 +310,7 @@ def reproduce(model, config: ReproduceConfig, progress=print) -> dict[str, Any]:
                 "summary": transfer_summary(rows),
                 "rows": rows,
             }
+    results["trajectory"] = example_trajectory(model, sets["left_squiggly"][0][1])
     progress("hands: right vs left")
     results["hands"] = hands_experiment(model, config)
     progress("mentors x trainees")
@@ -386,102 +389,31 @@ def markdown(results: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def figures(results: dict[str, Any], out: Path) -> list[Path]:
-    """PNG figures of the four experiments in ``out``."""
-    plt = compare.pyplot()
-
-    paths: list[Path] = []
-
-    def save(fig, name: str) -> None:
-        fig.tight_layout()
-        paths.append(out / name)
-        with writing(paths[-1]) as path:
-            fig.savefig(path, dpi=110)
-        plt.close(fig)
-
-    fig, axes = plt.subplots(1, 4, figsize=(16, 4))
-    labels = list(results["transfer"])
-    measures = (
-        ("skill_enhancement_pct", "skill enhancement (points)"),
-        ("max_deviation_mm", "max deviation (mm)"),
-    )
-    for ax, (key, title) in zip(axes[:2], measures, strict=True):
-        ax.boxplot([[r[key] for r in results["transfer"][k]["rows"]] for k in labels])
-        ax.set_xticks(range(1, len(labels) + 1), [k.replace("|", "\n") for k in labels], fontsize=7)
-        ax.set_title(title)
-    axes[1].set_yscale("log")
-    for ax, (key, title) in zip(
-        axes[2:],
-        (("tremor_mm", "tremor energy (mm)"), ("noise_mm", "noise energy (mm)")),
-        strict=True,
-    ):
-        width = 0.25
-        for j, which in enumerate(("N", "C", "lowpass")):
-            values = [
-                np.mean([r["windows"][which][key] for r in results["transfer"][k]["rows"]])
-                for k in labels
-            ]
-            ax.bar(np.arange(len(labels)) + (j - 1) * width, values, width, label=which)
-        ax.set_xticks(range(len(labels)), [k.replace("|", "\n") for k in labels], fontsize=7)
-        ax.set_yscale("log")
-        ax.set_title(title)
-        ax.legend(fontsize=7)
-    save(fig, "fig6bc_transfer.png")
-
-    fig, ax = plt.subplots(figsize=(7, 3.5))
-    diffs = [p["difference"] for p in results["hands"]["pairs"]]
-    ax.bar(range(len(diffs)), diffs, color=["tab:green" if d > 0 else "tab:red" for d in diffs])
-    ax.axhline(0, color="k", lw=0.8)
-    ax.set_xlabel("user x trial")
-    ax.set_ylabel("P(expert) right - left")
-    ax.set_title("Fig. 6(a): right vs left hand")
-    save(fig, "fig6a_hands.png")
-
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.5))
-    table = results["mentors"]["table"]
-    keys = list(table)
-    for ax, key in zip(axes, ("skill_enhancement_pct", "max_deviation_mm"), strict=True):
-        ax.barh(range(len(keys)), [table[k][key] for k in keys])
-        ax.set_yticks(range(len(keys)), [k.replace("|", " ") for k in keys], fontsize=7)
-        ax.set_title(key)
-    axes[1].set_xscale("log")
-    save(fig, "fig5_mentors.png")
-
-    fig, axes = plt.subplots(1, 3, figsize=(14, 4))
-    loop = results["closed_loop"]["table"]
-    names = list(loop)
-    panels = (
-        ("tremor_change_pct", "tremor energy vs unguided (%)"),
-        ("rmse_change_pct", "tracking RMSE vs unguided (%)"),
-        ("mean_force_n", "mean device force (N)"),
-    )
-    for ax, (key, title) in zip(axes, panels, strict=True):
-        values = [loop[n][key] for n in names]
-        ax.bar(range(len(names)), [0.0 if v is None else v for v in values])
-        for x, (name, v) in enumerate(zip(names, values, strict=True)):
-            if v is None:
-                ax.annotate(
-                    f"diverged {loop[name]['diverged']}/{loop[name]['runs']}",
-                    xy=(x, 0.5),
-                    xycoords=("data", "axes fraction"),
-                    rotation=90,
-                    ha="center",
-                    va="center",
-                    fontsize=7,
-                    color="tab:red",
-                )
-        ax.axhline(0, color="k", lw=0.8)
-        ax.set_xticks(range(len(names)), names, rotation=40, ha="right", fontsize=7)
-        ax.set_title(title)
-    save(fig, "closed_loop.png")
-    return paths
-
-
 def write(results: dict[str, Any], out: Path) -> list[Path]:
-    """Write ``results.json``, ``report.md`` and the figures into the folder ``out``."""
+    """Write ``results.json`` (all but the example trajectory's arrays), ``report.md`` and the
+    figures into the folder ``out``."""
     out.mkdir(parents=True, exist_ok=True)
     with writing(out / "results.json") as path:
-        path.write_text(to_json(results))
+        path.write_text(to_json({k: v for k, v in results.items() if k != "trajectory"}))
     with writing(out / "report.md") as path:
         path.write_text(markdown(results))
-    return [out / "results.json", out / "report.md", *figures(results, out)]
+    return [out / "results.json", out / "report.md", *plots.reproduce_figures(results, out)]
+
+
+def example_trajectory(model, window: np.ndarray) -> dict[str, Any]:
+    """The arrays of the trajectory figure: one left-hand squiggly window N (T, 3) m, its
+    ``skill`` transfer C and the low-pass of N at C's deviation, the target path and the two
+    axes of its plane."""
+    engine = make_transfer(model, mentors.load("squiggly-expert"), METHODS["skill"])
+    figures = evaluate(engine, window)
+    path = scenario.load("squiggly").path_points(PATH_OUTLINE_POINTS)
+    plane = sorted(np.argsort(np.ptp(path, axis=0))[-2:].tolist())
+    return {
+        "label": "skill transfer, left hand, squiggly",
+        "N": window,
+        "C": figures["enhanced"],
+        "lowpass": figures["lowpassed"],
+        "path": path,
+        "axes": plane,
+        "rate_hz": model.config.rate_hz,
+    }

@@ -1,0 +1,205 @@
+"""Every PNG figure skillsim makes, in one place: `skillsim compare`'s policy comparison and
+`skillsim reproduce`'s figures. matplotlib runs headless (Agg) and is imported only here."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from skillsim.outputs import writing
+
+DPI = 110
+
+
+def pyplot():
+    """matplotlib's pyplot on the headless Agg backend (imported only when figures are made)."""
+    os.environ.setdefault("MPLBACKEND", "Agg")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, path: Path) -> Path:
+    """Lay out, write and close ``fig``."""
+    plt = pyplot()
+    fig.tight_layout()
+    with writing(path) as target:
+        fig.savefig(target, dpi=DPI)
+    plt.close(fig)
+    return path
+
+
+# --- skillsim compare ------------------------------------------------------------------------
+
+
+def compare_figure(
+    summary: dict[tuple[str, str], dict[str, Any]],
+    measures: dict[str, str],
+    path: Path,
+) -> Path:
+    """Bars of mean ± std per (policy, hand) for each of ``measures`` (key -> label): one panel
+    per measure, grouped by hand, one colour per policy with a legend."""
+    plt = pyplot()
+    policies = list(dict.fromkeys(p for p, _ in summary))
+    hands = list(dict.fromkeys(h for _, h in summary))
+    colours = plt.get_cmap("tab10")
+    fig, axes = plt.subplots(1, len(measures), figsize=(3.4 * len(measures), 3.6), squeeze=False)
+    width = 0.8 / len(policies)
+    for ax, (measure, label) in zip(axes[0], measures.items(), strict=True):
+        for j, policy in enumerate(policies):
+            entries = [summary.get((policy, hand)) for hand in hands]
+            means = [np.nan if e is None else e[measure][0] for e in entries]
+            stds = [0.0 if e is None else np.nan_to_num(e[measure][1]) for e in entries]
+            x = np.arange(len(hands)) + (j - (len(policies) - 1) / 2) * width
+            ax.bar(x, means, width, yerr=stds, capsize=2, color=colours(j % 10), label=policy)
+        ax.set_xticks(range(len(hands)), [f"{h} hand" for h in hands])
+        ax.set_title(label, fontsize=10)
+    handles, names = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, names, loc="lower center", ncol=len(policies), frameon=False)
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
+    with writing(path) as target:
+        fig.savefig(target, dpi=DPI)
+    plt.close(fig)
+    return path
+
+
+# --- skillsim reproduce ----------------------------------------------------------------------
+
+
+def reproduce_figures(results: dict[str, Any], out: Path) -> list[Path]:
+    """The PNG figures of ``skillsim reproduce``'s results in the folder ``out``."""
+    paths = [
+        transfer_figure(results["transfer"], out / "fig6bc_transfer.png"),
+        hands_figure(results["hands"], out / "fig6a_hands.png"),
+        mentors_figure(results["mentors"], out / "fig5_mentors.png"),
+        closed_loop_figure(results["closed_loop"], out / "closed_loop.png"),
+    ]
+    if "trajectory" in results:
+        paths.append(trajectory_figure(results["trajectory"], out / "fig6_trajectory.png"))
+    return paths
+
+
+def _set_label(key: str) -> str:
+    return key.replace("|", "\n")
+
+
+def transfer_figure(transfer: dict[str, Any], path: Path) -> Path:
+    """Fig. 6 (b, c) analogue: enhancement and deviation per window, tremor and noise of N, C
+    and the low-pass of N, per method and window set."""
+    plt = pyplot()
+    fig, axes = plt.subplots(1, 4, figsize=(16, 4))
+    labels = list(transfer)
+    measures = (
+        ("skill_enhancement_pct", "skill enhancement (points)"),
+        ("max_deviation_mm", "max deviation (mm)"),
+    )
+    for ax, (key, title) in zip(axes[:2], measures, strict=True):
+        ax.boxplot([[r[key] for r in transfer[k]["rows"]] for k in labels])
+        ax.set_xticks(range(1, len(labels) + 1), [_set_label(k) for k in labels], fontsize=7)
+        ax.set_title(title)
+    axes[1].set_yscale("log")
+    bands = (("tremor_mm", "tremor energy (mm)"), ("noise_mm", "noise energy (mm)"))
+    for ax, (key, title) in zip(axes[2:], bands, strict=True):
+        width = 0.25
+        for j, which in enumerate(("N", "C", "lowpass")):
+            values = [
+                np.mean([r["windows"][which][key] for r in transfer[k]["rows"]]) for k in labels
+            ]
+            ax.bar(np.arange(len(labels)) + (j - 1) * width, values, width, label=which)
+        ax.set_xticks(range(len(labels)), [_set_label(k) for k in labels], fontsize=7)
+        ax.set_yscale("log")
+        ax.set_title(title)
+        ax.legend(fontsize=7)
+    return _save(fig, path)
+
+
+def hands_figure(hands: dict[str, Any], path: Path) -> Path:
+    """Fig. 6 (a) analogue: P(expert) of the right minus the left hand, per user x trial."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(7, 3.5))
+    diffs = [p["difference"] for p in hands["pairs"]]
+    ax.bar(range(len(diffs)), diffs, color=["tab:green" if d > 0 else "tab:red" for d in diffs])
+    ax.axhline(0, color="k", lw=0.8)
+    ax.set_xlabel("user x trial")
+    ax.set_ylabel("P(expert) right - left")
+    ax.set_title("Fig. 6(a): right vs left hand")
+    return _save(fig, path)
+
+
+def mentors_figure(mentors: dict[str, Any], path: Path) -> Path:
+    """Fig. 5 analogue: enhancement and deviation per method x mentor x trainee."""
+    plt = pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.5))
+    table = mentors["table"]
+    keys = list(table)
+    for ax, key in zip(axes, ("skill_enhancement_pct", "max_deviation_mm"), strict=True):
+        ax.barh(range(len(keys)), [table[k][key] for k in keys])
+        ax.set_yticks(range(len(keys)), [k.replace("|", " ") for k in keys], fontsize=7)
+        ax.set_title(key)
+    axes[1].set_xscale("log")
+    return _save(fig, path)
+
+
+def closed_loop_figure(loop: dict[str, Any], path: Path) -> Path:
+    """Changes against the unguided trainee per policy setting; diverged settings marked."""
+    plt = pyplot()
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4))
+    table = loop["table"]
+    names = list(table)
+    panels = (
+        ("tremor_change_pct", "tremor energy vs unguided (%)"),
+        ("rmse_change_pct", "tracking RMSE vs unguided (%)"),
+        ("mean_force_n", "mean device force (N)"),
+    )
+    for ax, (key, title) in zip(axes, panels, strict=True):
+        values = [table[n][key] for n in names]
+        ax.bar(range(len(names)), [0.0 if v is None else v for v in values])
+        for x, (name, v) in enumerate(zip(names, values, strict=True)):
+            if v is None:
+                ax.annotate(
+                    f"diverged {table[name]['diverged']}/{table[name]['runs']}",
+                    xy=(x, 0.5),
+                    xycoords=("data", "axes fraction"),
+                    rotation=90,
+                    ha="center",
+                    va="center",
+                    fontsize=7,
+                    color="tab:red",
+                )
+        ax.axhline(0, color="k", lw=0.8)
+        ax.set_xticks(range(len(names)), names, rotation=40, ha="right", fontsize=7)
+        ax.set_title(title)
+    return _save(fig, path)
+
+
+def trajectory_figure(trajectory: dict[str, Any], path: Path) -> Path:
+    """Fig. 6 analogue: one window of the trainee N, the enhanced C and the low-pass of N
+    beside the target path, in the plane of the path (``axes``, two of x, y, z), in mm: the
+    whole 20 s window and a close-up of its middle second."""
+    plt = pyplot()
+    first, second = trajectory["axes"]
+    fig, panels = plt.subplots(1, 2, figsize=(11, 5), width_ratios=(1, 2))
+    middle, rate = len(trajectory["N"]) // 2, round(trajectory["rate_hz"])
+    spans = (slice(None), slice(middle - rate // 2, middle + rate // 2))
+    for ax, span in zip(panels, spans, strict=True):
+        ax.plot(*(1e3 * trajectory["path"][:, [first, second]].T), color="0.75", lw=4, label="path")
+        for name, colour in (("N", "tab:red"), ("lowpass", "tab:orange"), ("C", "tab:blue")):
+            window = 1e3 * trajectory[name][span]
+            ax.plot(window[:, first], window[:, second], color=colour, lw=1.0, label=name)
+        shown = 1e3 * trajectory["N"][span]
+        pad = 0.1 * max(np.ptp(shown[:, first]), np.ptp(shown[:, second]))
+        ax.set_xlim(shown[:, first].min() - pad, shown[:, first].max() + pad)
+        ax.set_ylim(shown[:, second].min() - pad, shown[:, second].max() + pad)
+        ax.set_aspect("equal", adjustable="box")
+        ax.set_xlabel(f"{'xyz'[first]} (mm)")
+        ax.set_ylabel(f"{'xyz'[second]} (mm)")
+    panels[0].set_title(f"{trajectory['label']}: 20 s", fontsize=10)
+    panels[1].set_title("its middle second", fontsize=10)
+    panels[1].legend(fontsize=8)
+    return _save(fig, path)

@@ -349,10 +349,6 @@ def train(
     from skillsim.skillnet.checkpoint import save_checkpoint
     from skillsim.skillnet.data import parse_columns, read_jigsaws
 
-    if out.exists() and not out.is_dir():
-        raise SkillsimError(f"--out {out}: is a file; expected a folder")
-    if not out.parent.is_dir():
-        raise SkillsimError(f"--out {out}: folder {out.parent} does not exist")
     check_folder(out)
     config = training.TrainConfig(seed=seed, **({"epochs": epochs} if epochs else {}))
 

@@ -327,6 +327,13 @@ def _fmt(value: Any, spec: str = ".2f") -> str:
 def markdown(results: dict[str, Any]) -> str:
     """The report as markdown tables."""
     lines = ["# skillsim reproduce: the paper's evaluation in simulation", ""]
+    lines += _transfer_section(results) + _hands_and_mentors_section(results)
+    lines += _closed_loop_section(results)
+    return "\n".join(lines) + "\n"
+
+
+def _transfer_section(results: dict[str, Any]) -> list[str]:
+    lines: list[str] = []
     lines += ["## Skill transfer (Fig. 6 b/c analogue)", ""]
     lines += [
         "| method / windows | skill enh. (pts) | low-pass enh. | max dev (mm) | ApEn change | "
@@ -346,6 +353,11 @@ def markdown(results: dict[str, Any]) -> str:
             f"{100 * s['tremor_below_lowpass']:.0f} / {100 * s['noise_below_lowpass']:.0f} / "
             f"{100 * s['expert_above_lowpass']:.0f} % | {s['stop_reasons']} |"
         )
+    return lines
+
+
+def _hands_and_mentors_section(results: dict[str, Any]) -> list[str]:
+    lines: list[str] = []
     hands = results["hands"]
     lines += [
         "",
@@ -369,6 +381,11 @@ def markdown(results: dict[str, Any]) -> str:
     for method, claims in results["mentors"]["claims"].items():
         for claim, verdict in claims.items():
             lines.append(f"- {method}: {claim}: **{verdict}**")
+    return lines
+
+
+def _closed_loop_section(results: dict[str, Any]) -> list[str]:
+    lines: list[str] = []
     lines += [
         "",
         "## Closed loop, left hand, squiggly (not measured in the paper)",
@@ -386,7 +403,7 @@ def markdown(results: dict[str, Any]) -> str:
             f"{_fmt(row['expert_prob'], '.3f')} | {_fmt(row['mean_force_n'], '.3f')} | "
             f"{row['peak_force_n']:.2f} |"
         )
-    return "\n".join(lines) + "\n"
+    return lines
 
 
 def write(results: dict[str, Any], out: Path) -> list[Path]:

@@ -85,34 +85,28 @@ def reproduce_figures(results: dict[str, Any], out: Path) -> list[Path]:
     return paths
 
 
-def _set_label(key: str) -> str:
-    return key.replace("|", "\n")
-
-
-def transfer_figure(transfer: dict[str, Any], path: Path) -> Path:
+def transfer_figure(transfer: list[dict[str, Any]], path: Path) -> Path:
     """Fig. 6 (b, c) analogue: enhancement and deviation per window, tremor and noise of N, C
     and the low-pass of N, per method and window set."""
     plt = pyplot()
     fig, axes = plt.subplots(1, 4, figsize=(16, 4))
-    labels = list(transfer)
+    labels = [f"{e['method']}\n{e['windows']}" for e in transfer]
     measures = (
         ("skill_enhancement_pct", "skill enhancement (points)"),
         ("max_deviation_mm", "max deviation (mm)"),
     )
     for ax, (key, title) in zip(axes[:2], measures, strict=True):
-        ax.boxplot([[r[key] for r in transfer[k]["rows"]] for k in labels])
-        ax.set_xticks(range(1, len(labels) + 1), [_set_label(k) for k in labels], fontsize=7)
+        ax.boxplot([[r[key] for r in e["rows"]] for e in transfer])
+        ax.set_xticks(range(1, len(labels) + 1), labels, fontsize=7)
         ax.set_title(title)
     axes[1].set_yscale("log")
     bands = (("tremor_mm", "tremor energy (mm)"), ("noise_mm", "noise energy (mm)"))
     for ax, (key, title) in zip(axes[2:], bands, strict=True):
         width = 0.25
         for j, which in enumerate(("N", "C", "lowpass")):
-            values = [
-                np.mean([r["windows"][which][key] for r in transfer[k]["rows"]]) for k in labels
-            ]
+            values = [np.mean([r["windows"][which][key] for r in e["rows"]]) for e in transfer]
             ax.bar(np.arange(len(labels)) + (j - 1) * width, values, width, label=which)
-        ax.set_xticks(range(len(labels)), [_set_label(k) for k in labels], fontsize=7)
+        ax.set_xticks(range(len(labels)), labels, fontsize=7)
         ax.set_yscale("log")
         ax.set_title(title)
         ax.legend(fontsize=7)
@@ -136,11 +130,11 @@ def mentors_figure(mentors: dict[str, Any], path: Path) -> Path:
     """Fig. 5 analogue: enhancement and deviation per method x mentor x trainee."""
     plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.5))
-    table = mentors["table"]
-    keys = list(table)
+    rows = mentors["table"]
+    labels = [f"{r['method']} {r['mentor']} {r['trainee']}" for r in rows]
     for ax, key in zip(axes, ("skill_enhancement_pct", "max_deviation_mm"), strict=True):
-        ax.barh(range(len(keys)), [table[k][key] for k in keys])
-        ax.set_yticks(range(len(keys)), [k.replace("|", " ") for k in keys], fontsize=7)
+        ax.barh(range(len(rows)), [r[key] for r in rows])
+        ax.set_yticks(range(len(rows)), labels, fontsize=7)
         ax.set_title(key)
     axes[1].set_xscale("log")
     return _save(fig, path)

@@ -170,12 +170,12 @@ def mentors_experiment(model, config: ReproduceConfig) -> dict[str, Any]:
         "left": squiggly_windows("left", count, config.seed + 400),
         "right": squiggly_windows("right", count, config.seed + 500),
     }
-    table: dict[str, Any] = {}
+    table: dict[tuple[str, str, str], dict[str, float]] = {}  # (method, mentor, trainee) ->
     for method in METHODS:
         for name in ("squiggly-expert", "squiggly-right"):
             for who, windows in trainees.items():
                 rows = transfer_rows(model, windows, method, lambda _task, name=name: name)
-                table[f"{method}|{name}|{who}"] = {
+                table[(method, name, who)] = {
                     "expert_before": float(
                         np.mean([r["windows"]["N"]["expert_prob"] for r in rows])
                     ),
@@ -186,7 +186,7 @@ def mentors_experiment(model, config: ReproduceConfig) -> dict[str, Any]:
     for method in METHODS:
 
         def row(mentor: str, who: str, method=method) -> dict[str, float]:
-            return table[f"{method}|{mentor}|{who}"]
+            return table[(method, mentor, who)]
 
         gains = [
             (
@@ -210,7 +210,10 @@ def mentors_experiment(model, config: ReproduceConfig) -> dict[str, Any]:
             ),
         }
     return {
-        "table": table,
+        "table": [
+            {"method": method, "mentor": mentor, "trainee": who, **row}
+            for (method, mentor, who), row in table.items()
+        ],
         "claims": claims,
         "mentor_expert_prob": {
             name: float(expert_probability(model, mentors.load(name).T[None])[0])
@@ -301,15 +304,19 @@ def reproduce(model, config: ReproduceConfig, progress=print) -> dict[str, Any]:
         "novice_tasks": novice_task_windows(config.windows, config.seed),
         "left_squiggly": squiggly_windows("left", config.windows, config.seed + 100),
     }
-    results["transfer"] = {}
+    results["transfer"] = []
     for set_name, windows in sets.items():
         for method in METHODS:
             progress(f"transfer: {method} on {set_name}")
             rows = transfer_rows(model, windows, method, lambda task: f"{task}-expert")
-            results["transfer"][f"{method}|{set_name}"] = {
-                "summary": transfer_summary(rows),
-                "rows": rows,
-            }
+            results["transfer"].append(
+                {
+                    "method": method,
+                    "windows": set_name,
+                    "summary": transfer_summary(rows),
+                    "rows": rows,
+                }
+            )
     results["trajectory"] = example_trajectory(model, sets["left_squiggly"][0][1])
     progress("hands: right vs left")
     results["hands"] = hands_experiment(model, config)
@@ -341,10 +348,10 @@ def _transfer_section(results: dict[str, Any]) -> list[str]:
         "| C vs low-pass: less tremor / less noise / more expert | stops |",
         "|---|---|---|---|---|---|---|---|---|---|---|---|",
     ]
-    for key, entry in results["transfer"].items():
+    for entry in results["transfer"]:
         s = entry["summary"]
         lines.append(
-            f"| {key.replace('|', ' / ')} | {s['skill_enhancement_pct']:+.1f} | "
+            f"| {entry['method']} / {entry['windows']} | {s['skill_enhancement_pct']:+.1f} | "
             f"{s['lowpass_enhancement_pct']:+.1f} | {s['max_deviation_mm']:.3g} | "
             f"{s['apen_change']:+.3f} | {s['tremor_change_pct']:+.0f} % | "
             f"{s['lowpass_tremor_change_pct']:+.0f} % | {s['noise_change_pct']:+.0f} % | "
@@ -371,10 +378,10 @@ def _hands_and_mentors_section(results: dict[str, Any]) -> list[str]:
         "| method | mentor | trainee | P(expert) of N | enhancement (pts) | max dev (mm) |",
         "|---|---|---|---|---|---|",
     ]
-    for key, row in results["mentors"]["table"].items():
-        method, mentor, who = key.split("|")
+    for row in results["mentors"]["table"]:
         lines.append(
-            f"| {method} | {mentor} | {who} | {row['expert_before']:.3f} | "
+            f"| {row['method']} | {row['mentor']} | {row['trainee']} | "
+            f"{row['expert_before']:.3f} | "
             f"{row['skill_enhancement_pct']:+.1f} | {row['max_deviation_mm']:.3g} |"
         )
     lines += [""]

@@ -263,7 +263,11 @@ def test_reproduce_writes_report_figures_and_json(tmp_path, capsys):
     assert {"report.md", "results.json", "fig6bc_transfer.png", "fig6a_hands.png",
             "fig5_mentors.png", "closed_loop.png"} <= names  # fmt: skip
     results = strict_json(out / "results.json")
-    skill = results["transfer"]["skill|left_squiggly"]["summary"]
+    (skill,) = (
+        e["summary"]
+        for e in results["transfer"]
+        if (e["method"], e["windows"]) == ("skill", "left_squiggly")
+    )
     assert skill["max_deviation_mm_worst"] <= 1.0 and skill["tremor_and_noise_below_N"] == 1.0
     assert results["hands"]["total"] == 2
     assert "Closed loop" in stdout_text

@@ -12,43 +12,51 @@
   -->
   <compiler angle="radian" autolimits="true"/>
 
-  <!-- 1/990 s: 33 physics steps per 1/30 s encoder sample (skillsim.config.SimConfig). -->
-  <option timestep="0.00101010101010101" integrator="implicitfast" gravity="0 0 -9.80665">
+  <!-- The timestep is the simulator's to set (skillsim.config.SimConfig: 1/990 s, 33 physics
+       steps per 1/30 s encoder sample). -->
+  <option integrator="implicitfast" gravity="0 0 -9.80665">
     <flag contact="disable"/>
   </option>
+
+  <asset>
+    <material name="aluminium" rgba="0.78 0.78 0.80 1"/>
+    <material name="housing" rgba="0.16 0.16 0.18 1"/>
+    <material name="collision" rgba="0.2 0.6 0.9 0.3"/>
+    <material name="pen" rgba="0.85 0.55 0.20 1"/>
+    <material name="marker" rgba="0.9 0.2 0.2 1"/>
+  </asset>
 
   <default>
     <default class="phantom">
       <joint type="hinge" axis="0 -1 0" damping="0.0005" frictionloss="0.01"/>
-      <motor ctrllimited="true" forcelimited="true"/>
+      <site group="4" size="0.004" material="marker"/>
       <default class="visual">
         <geom type="capsule" contype="0" conaffinity="0" group="2" density="0"
-          rgba="0.78 0.78 0.80 1"/>
-        <default class="dark">
-          <geom rgba="0.16 0.16 0.18 1"/>
+          material="aluminium"/>
+        <default class="housing">
+          <geom material="housing"/>
         </default>
       </default>
       <default class="collision">
-        <geom type="capsule" group="3" density="0" rgba="0.2 0.6 0.9 0.3"/>
+        <geom type="capsule" group="3" density="0" material="collision"/>
       </default>
     </default>
   </default>
 
   <worldbody>
-    <site name="origin" size="0.004" rgba="1 1 1 0.3"/>
-    <geom name="base_plate" class="dark" type="box" pos="-0.07 0 -0.205" size="0.10 0.10 0.012"/>
+    <site name="origin" class="phantom" rgba="1 1 1 0.3"/>
     <body name="turret" childclass="phantom" gravcomp="1">
       <joint name="yaw" axis="0 0 1" range="-1.5707963 1.5707963" armature="1.9104e-4"/>
       <inertial pos="-0.010486 0.013964 -0.053808" mass="0.36159"
         diaginertia="0.0015202 0.0012112 0.0014189"/>
-      <geom name="turret_column" class="dark" type="cylinder" pos="-0.02 0 -0.10"
+      <geom name="turret_column" class="housing" type="cylinder" pos="-0.02 0 -0.10"
         size="0.04 0.095"/>
       <body name="upper_arm" gravcomp="1">
         <joint name="shoulder" range="-2.1642083 2.0769418" armature="1.3548e-4"/>
         <!-- body "be" of Cavusoglu et al.: upper arm with the shoulder drive quadrant -->
         <inertial pos="-0.035189 0 0" mass="0.26784" diaginertia="1.133e-4 8.2222e-4 9.1667e-4"/>
         <geom name="upper_arm_link" class="visual" fromto="0 0 0 0.209550 0 0" size="0.006"/>
-        <geom name="shoulder_quadrant" class="dark" type="cylinder" fromto="0 -0.035 0 0 -0.025 0"
+        <geom name="shoulder_quadrant" class="housing" type="cylinder" fromto="0 -0.035 0 0 -0.025 0"
           size="0.045"/>
         <geom name="upper_arm_collision" class="collision" fromto="0 0 0 0.209550 0 0" size="0.008"/>
         <body name="coupler" gravcomp="1">
@@ -65,10 +73,10 @@
           <geom name="forearm_collision" class="collision" fromto="0 0 0 0.169545 0 0" size="0.007"/>
           <body name="stylus" pos="0.169545 0 0" gravcomp="1">
             <!-- passive gimbal and stylus: visual only, massless in the 3-DoF model -->
-            <geom name="gimbal" class="dark" type="sphere" size="0.009"/>
+            <geom name="gimbal" class="housing" type="sphere" size="0.009"/>
             <geom name="stylus_pen" class="visual" fromto="0 0 0 -0.02 0 0.11" size="0.006"
-              rgba="0.85 0.55 0.20 1"/>
-            <site name="tip" size="0.004" rgba="0.9 0.2 0.2 1"/>
+              material="pen"/>
+            <site name="tip"/>
           </body>
         </body>
       </body>

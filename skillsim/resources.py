@@ -24,6 +24,11 @@ def model_path() -> Path:
     return data_dir("models") / "phantom_premium.xml"
 
 
+def scene_path() -> Path:
+    """The scene MJCF: the Phantom on its base plate, a floor and a light (for drawing)."""
+    return data_dir("models") / "scene.xml"
+
+
 def scenarios_dir() -> Path:
     """Folder of the built-in scenario TOML files."""
     return data_dir("scenarios")

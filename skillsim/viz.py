@@ -33,8 +33,9 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from skillsim.config import DeviceConfig
-from skillsim.device import Device, load_spec
+from skillsim.device import Device
 from skillsim.outputs import write_bytes
+from skillsim.resources import scene_path
 from skillsim.scenario import PATH_OUTLINE_POINTS
 from skillsim.trace import Trace
 
@@ -113,7 +114,7 @@ def _log_geometry(rec: rr.RecordingStream, model: mujoco.MjModel) -> None:
 
 def _body_poses(joint_angles: np.ndarray) -> tuple[mujoco.MjModel, dict[str, np.ndarray]]:
     """World poses (N, 7: xyz + quaternion xyzw) of the moving bodies for each sample."""
-    model = load_spec().compile()
+    model = mujoco.MjModel.from_xml_path(str(scene_path()))  # the arm on its base plate
     data = mujoco.MjData(model)
     device = Device(model, data, DeviceConfig(), np.random.default_rng(0))
     poses = {b: np.zeros((len(joint_angles), 7)) for b in MOVING_BODIES}

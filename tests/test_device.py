@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from skillsim import kinematics
-from skillsim.config import ConfigError, DeviceConfig, SkillsimError
+from skillsim.config import ConfigError, DeviceConfig, SimConfig, SkillsimError
 from skillsim.device import Device
 from skillsim.resources import model_path
 from tests.conftest import MAX_FORCE_N, random_valid_angles
@@ -15,6 +15,7 @@ from tests.conftest import MAX_FORCE_N, random_valid_angles
 
 def make_device(**config) -> Device:
     model = mujoco.MjModel.from_xml_path(str(model_path()))
+    model.opt.timestep = SimConfig().sim_dt
     return Device(model, mujoco.MjData(model), DeviceConfig(**config), np.random.default_rng(0))
 
 

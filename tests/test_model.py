@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from skillsim import kinematics
-from skillsim.config import DeviceConfig
+from skillsim.config import DeviceConfig, SimConfig
 from skillsim.device import JOINTS, MOTORS, ORIGIN_SITE, TIP_SITE, Device, load_spec
 from skillsim.resources import model_path
 from tests.conftest import random_valid_angles
@@ -15,7 +15,11 @@ from tests.conftest import random_valid_angles
 
 @pytest.fixture()
 def model() -> mujoco.MjModel:
-    return mujoco.MjModel.from_xml_path(str(model_path()))
+    """The device model at the simulator's timestep (the robot file leaves it to the
+    simulator)."""
+    model = mujoco.MjModel.from_xml_path(str(model_path()))
+    model.opt.timestep = SimConfig().sim_dt
+    return model
 
 
 def test_tip_site_matches_closed_form_kinematics(model):
@@ -128,3 +132,22 @@ def test_spec_loads_and_compiles_with_the_hand_added():
     compiled = spec.compile()
     assert compiled.nu == len(MOTORS) + len(HAND_ACTUATORS)
     assert compiled.body("hand").mass[0] == pytest.approx(0.55)
+
+
+def test_the_model_folder_has_menageries_files_and_both_models_load_and_step():
+    folder = model_path().parent
+    for name in ("phantom_premium.xml", "scene.xml", "README.md", "LICENSE", "CHANGELOG.md"):
+        assert (folder / name).is_file(), name
+    assert "MuJoCo 3.3 or newer" in " ".join((folder / "README.md").read_text().split())
+    robot = mujoco.MjModel.from_xml_path(str(folder / "phantom_premium.xml"))
+    scene = mujoco.MjModel.from_xml_path(str(folder / "scene.xml"))
+    assert scene.nbody == robot.nbody and scene.njnt == robot.njnt  # the scene adds no body
+    assert {"floor", "base_plate"} <= {scene.geom(g).name for g in range(scene.ngeom)}
+    assert robot.opt.timestep == mujoco.MjOption().timestep  # the simulator sets its own
+    assert set(robot.site_group) == {4}  # sites in group 4
+    assert (robot.geom_matid[robot.geom_group == 2] >= 0).all()  # colours are materials
+    for model in (robot, scene):
+        data = mujoco.MjData(model)
+        mujoco.mj_resetDataKeyframe(model, data, model.key("home").id)
+        mujoco.mj_step(model, data, nstep=500)
+        assert np.isfinite(data.qpos).all() and data.warning[0].number == 0

@@ -273,50 +273,73 @@ class Session:
     def advance(self, i: int, command: ServoCommand) -> None:
         """Step the physics through sample period ``i`` under ``command`` (evaluated by the
         servo at every physics step); raises :class:`SimulationDiverged` if the loop failed."""
-        cfg, m, d, trace = self.config, self.model, self.data, self.trace
-        steps, sim_dt = cfg.sim.steps_per_sample, cfg.sim.sim_dt
-        status = self.policy.status
+        self._record_guidance(i)
+        hand = self.trainee.hand_commands(i, self.trace.true[i])
+        idle = isinstance(command, ForceCommand) and not command.force.any()
+        if idle and not self.policy.servo_rate:
+            self._step_unguided(hand)
+        else:
+            self._step_guided(i, command, hand)
+            self._check_energy(i)
+        self._check_state(i)
+
+    def _record_guidance(self, i: int) -> None:
+        """What the policy did at sample ``i`` (reference, C, ε, deviation) into the trace."""
+        status, trace = self.policy.status, self.trace
         if status is not None:
             trace.reference[i], trace.enhanced[i] = status.reference, status.enhanced
             trace.novice_prob[i], trace.deviation[i] = status.novice_prob, status.deviation_m
-        hand = self.trainee.hand_commands(i, trace.true[i])
-        hand_ctrl = self._hand_ctrl
-        idle = isinstance(command, ForceCommand) and not command.force.any()
-        if idle and not self.policy.servo_rate:
-            if self._device_active:
-                self.device.apply_force(np.zeros(3))
-                self._device_active = False
-            self.device.restart_velocity()  # the filter starts afresh with the next servo law
+
+    def _step_unguided(self, hand: np.ndarray) -> None:
+        """One sample period with the motors off: only the hand actuators' commands (steps, 3)."""
+        if self._device_active:
+            self.device.apply_force(np.zeros(3))
+            self._device_active = False
+        self.device.restart_velocity()  # the filter starts afresh with the next servo law
+        m, d, hand_ctrl = self.model, self.data, self._hand_ctrl
+        for k in range(self.config.sim.steps_per_sample):
+            hand_ctrl[:] = hand[k]
+            mujoco.mj_step(m, d)
+
+    def _step_guided(self, i: int, command: ServoCommand, hand: np.ndarray) -> None:
+        """One sample period with the servo evaluating ``command`` at every physics step; the
+        mean applied force and the net energy fed into the stylus go into the trace."""
+        self._device_active = True
+        m, d, hand_ctrl = self.model, self.data, self._hand_ctrl
+        steps, sim_dt = self.config.sim.steps_per_sample, self.config.sim.sim_dt
+        total = np.zeros(3)
+        energy = 0.0
+        try:
             for k in range(steps):
+                mujoco.mj_step1(m, d)  # positions and velocities of this step, fresh
+                applied = self.device.apply_force(self._servo(command, d.time))
+                total += applied
+                energy += float(applied @ self.device.velocity) * sim_dt
+                self._peak = max(self._peak, math.sqrt(float(applied @ applied)))
                 hand_ctrl[:] = hand[k]
-                mujoco.mj_step(m, d)
-        else:
-            self._device_active = True
-            total = np.zeros(3)
-            energy = 0.0
-            try:
-                for k in range(steps):
-                    mujoco.mj_step1(m, d)  # positions and velocities of this step, fresh
-                    applied = self.device.apply_force(self._servo(command, d.time))
-                    total += applied
-                    energy += float(applied @ self.device.velocity) * sim_dt
-                    self._peak = max(self._peak, math.sqrt(float(applied @ applied)))
-                    hand_ctrl[:] = hand[k]
-                    mujoco.mj_step2(m, d)
-            except FloatingPointError as exc:
-                raise self._diverged(i, str(exc)) from None
-            except Exception as exc:
-                raise self._policy_failed(i, exc) from exc
-            trace.device_force[i] = total / steps
-            trace.device_energy[i] = energy
-            first = max(0, i + 1 - self._energy_window)
-            injected = float(trace.device_energy[first : i + 1].sum())
-            if injected > MAX_INJECTED_ENERGY_J:
-                reason = (
-                    f"the guidance fed {injected:.2g} J into the hand within "
-                    f"{ENERGY_WINDOW_S:g} s (limit {MAX_INJECTED_ENERGY_J:g} J): growing energy"
-                )
-                raise self._diverged(i, reason)
+                mujoco.mj_step2(m, d)
+        except FloatingPointError as exc:
+            raise self._diverged(i, str(exc)) from None
+        except Exception as exc:
+            raise self._policy_failed(i, exc) from exc
+        self.trace.device_force[i] = total / steps
+        self.trace.device_energy[i] = energy
+
+    def _check_energy(self, i: int) -> None:
+        """The growing-energy guard: the net energy fed in over the last ``ENERGY_WINDOW_S``."""
+        first = max(0, i + 1 - self._energy_window)
+        injected = float(self.trace.device_energy[first : i + 1].sum())
+        if injected > MAX_INJECTED_ENERGY_J:
+            reason = (
+                f"the guidance fed {injected:.2g} J into the hand within "
+                f"{ENERGY_WINDOW_S:g} s (limit {MAX_INJECTED_ENERGY_J:g} J): growing energy"
+            )
+            raise self._diverged(i, reason)
+
+    def _check_state(self, i: int) -> None:
+        """The other guards, after sample period ``i``: MuJoCo's warning, a finite state, the
+        joint speed limit and the tracking-error limit."""
+        d, trace = self.data, self.trace
         if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
             raise self._diverged(i, "MuJoCo reported an unstable acceleration")
         if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):

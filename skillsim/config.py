@@ -117,6 +117,33 @@ def replace(obj: T, where: str, **changes: Any) -> T:
         raise ConfigError(f"{where}.{exc}") from None
 
 
+def bounded(default: Any, low: float, high: float, unit: str = "", *, above: bool = False) -> Any:
+    """A config field whose value (each element, for a tuple) lies in [``low``, ``high``]
+    (``low`` excluded if ``above``), in ``unit``; checked by :func:`check_bounds`."""
+    return dataclasses.field(default=default, metadata={"bounds": (low, high, above), "unit": unit})
+
+
+def check_bounds(obj: Any) -> None:
+    """Check every :func:`bounded` field of the config dataclass ``obj``; the error names the
+    field, its range and unit."""
+    for f in dataclasses.fields(obj):
+        if "bounds" not in f.metadata:
+            continue
+        low, high, above = f.metadata["bounds"]
+        value = getattr(obj, f.name)
+        values = value if isinstance(value, tuple) else (value,)
+        inside = all((low < v if above else low <= v) and v <= high for v in values)
+        unit = f" {f.metadata['unit']}" if f.metadata["unit"] else ""
+        each = "each " if isinstance(value, tuple) else ""
+        if math.isinf(high):
+            span = f"{'more than' if above else 'at least'} {low:g}{unit}"
+        elif above:
+            span = f"more than {low:g} and at most {high:g}{unit}"
+        else:
+            span = f"{low:g} to {high:g}{unit}"
+        require(inside, f.name, f"{each}{span}", value)
+
+
 def require(condition: bool, key: str, expectation: str, value: Any) -> None:
     """Raise ``ConfigError("key: expected ..., got ...")`` unless ``condition``."""
     if not condition:
@@ -155,12 +182,11 @@ class SimConfig:
     Phantom's 1 kHz servo loop (1/1000 s does not divide 1/30 s).
     """
 
-    sim_dt: float = 1.0 / 990.0  # s
-    sample_dt: float = 1.0 / 30.0  # s
+    sim_dt: float = bounded(1.0 / 990.0, 0.0, 0.005, "s", above=True)
+    sample_dt: float = bounded(1.0 / 30.0, 0.0, math.inf, "s", above=True)
 
     def __post_init__(self) -> None:
-        require(0 < self.sim_dt <= 0.005, "sim_dt", "0 < sim_dt <= 0.005 s", self.sim_dt)
-        require(self.sample_dt > 0, "sample_dt", "a positive period in s", self.sample_dt)
+        check_bounds(self)
         ratio = self.sample_dt / self.sim_dt
         require(
             abs(ratio - round(ratio)) < 1e-6 and round(ratio) >= 1,
@@ -179,33 +205,17 @@ class SimConfig:
 class DeviceConfig:
     """Phantom Premium 1.5A limits and encoder model (datasheet figures, design.md §3)."""
 
-    max_force_n: float = 8.5  # saturation of |F| at the tip; at most the 8.5 N peak
-    encoder_resolution_m: float = 3e-5  # nominal position resolution, 0.03 mm
-    encoder_noise_m: float = 5e-6  # white sensor noise, standard deviation per axis
-    velocity_cutoff_hz: float = 60.0  # first-order filter on the differentiated encoder
+    #: saturation of |F| at the tip; at most the 8.5 N peak
+    max_force_n: float = bounded(8.5, 0.0, 8.5, "N", above=True)
+    #: nominal position resolution, 0.03 mm
+    encoder_resolution_m: float = bounded(3e-5, 0.0, math.inf, "m")
+    #: white sensor noise, standard deviation per axis
+    encoder_noise_m: float = bounded(5e-6, 0.0, math.inf, "m")
+    #: first-order filter on the differentiated encoder
+    velocity_cutoff_hz: float = bounded(60.0, 0.0, math.inf, "Hz", above=True)
 
     def __post_init__(self) -> None:
-        require(
-            0 < self.max_force_n <= 8.5, "max_force_n", "0 < max_force_n <= 8.5 N", self.max_force_n
-        )
-        require(
-            self.encoder_resolution_m >= 0,
-            "encoder_resolution_m",
-            "a non-negative length in m",
-            self.encoder_resolution_m,
-        )
-        require(
-            self.encoder_noise_m >= 0,
-            "encoder_noise_m",
-            "a non-negative length in m",
-            self.encoder_noise_m,
-        )
-        require(
-            self.velocity_cutoff_hz > 0,
-            "velocity_cutoff_hz",
-            "a positive frequency in Hz",
-            self.velocity_cutoff_hz,
-        )
+        check_bounds(self)
 
 
 #: Phantom mass felt at the tip (order of magnitude), kg: enters the hand's stability bound.
@@ -219,6 +229,10 @@ HAND_RANGES: dict[str, tuple[float, float]] = {
     "stiffness_n_m": (10.0, 2000.0),
     "correction_time_s": (0.05, 5.0),
 }
+
+
+#: the largest RMS displacement amplitude of any component of the hand's motion, m
+MAX_AMPLITUDE_M = 0.01
 
 
 @dataclasses.dataclass(frozen=True)
@@ -235,37 +249,37 @@ class HandProfile:
     default amplitudes it changes the measured tremor energy by about 1-2 %.
     """
 
-    mass_kg: float = 0.55
-    damping_ns_m: float = 6.5
-    stiffness_n_m: float = 135.0
-    delay_s: float = 0.15  # visuomotor feedback delay
-    correction_time_s: float = 0.45  # time constant of the visual error correction
-    feedforward_gain: float = 0.9  # accuracy of the internal model of the limb (1 = perfect)
-    tremor_amp_m: float = 1.0e-4  # physiological tremor, RMS at the tip
-    tremor_hz: float = 10.0  # centre frequency of the tremor band
-    tremor_bandwidth_hz: float = 4.0  # width of the tremor band (default 8-12 Hz)
-    tremor_modulation: float = 0.3  # slow (0.05-0.3 Hz) variation of the tremor envelope, RMS
-    noise_amp_m: float = 1.0e-5  # high-frequency jitter, RMS at the tip
-    noise_low_hz: float = 13.0  # lower edge of the jitter band
-    noise_high_hz: float = 45.0  # upper edge of the jitter band
-    wander_amp_m: float = 4.0e-4  # slow drift of the intended point, RMS
-    wander_high_hz: float = 0.5  # upper edge of the drift band (from 0.05 Hz)
-    jerk_amp_m: float = 3.0e-4  # irregular submovements (1-4 Hz) of the intended point, RMS
+    mass_kg: float = bounded(0.55, *HAND_RANGES["mass_kg"], "kg")
+    damping_ns_m: float = bounded(6.5, *HAND_RANGES["damping_ns_m"], "N s/m")
+    stiffness_n_m: float = bounded(135.0, *HAND_RANGES["stiffness_n_m"], "N/m")
+    #: visuomotor feedback delay
+    delay_s: float = bounded(0.15, 0.0, 0.5, "s")
+    #: time constant of the visual error correction
+    correction_time_s: float = bounded(0.45, *HAND_RANGES["correction_time_s"], "s")
+    #: accuracy of the internal model of the limb (1 = perfect)
+    feedforward_gain: float = bounded(0.9, 0.0, 1.5)
+    #: physiological tremor, RMS at the tip
+    tremor_amp_m: float = bounded(1.0e-4, 0.0, MAX_AMPLITUDE_M, "m")
+    #: centre frequency of the tremor band
+    tremor_hz: float = 10.0
+    #: width of the tremor band (default 8-12 Hz)
+    tremor_bandwidth_hz: float = 4.0
+    #: slow (0.05-0.3 Hz) variation of the tremor envelope, RMS (a fraction)
+    tremor_modulation: float = bounded(0.3, 0.0, 1.0)
+    #: high-frequency jitter, RMS at the tip
+    noise_amp_m: float = bounded(1.0e-5, 0.0, MAX_AMPLITUDE_M, "m")
+    #: lower and upper edges of the jitter band
+    noise_low_hz: float = 13.0
+    noise_high_hz: float = 45.0
+    #: slow drift of the intended point, RMS
+    wander_amp_m: float = bounded(4.0e-4, 0.0, MAX_AMPLITUDE_M, "m")
+    #: upper edge of the drift band (from 0.05 Hz)
+    wander_high_hz: float = bounded(0.5, 0.05, 2.0, "Hz", above=True)
+    #: irregular submovements (1-4 Hz) of the intended point, RMS
+    jerk_amp_m: float = bounded(3.0e-4, 0.0, MAX_AMPLITUDE_M, "m")
 
     def __post_init__(self) -> None:
-        for name, (low, high) in HAND_RANGES.items():
-            value = getattr(self, name)
-            require(low <= value <= high, name, f"a value between {low:g} and {high:g}", value)
-        for name in ("tremor_amp_m", "noise_amp_m", "wander_amp_m", "jerk_amp_m"):
-            value = getattr(self, name)
-            require(0 <= value <= 0.01, name, "an RMS amplitude between 0 and 0.01 m", value)
-        require(
-            0 <= self.tremor_modulation <= 1,
-            "tremor_modulation",
-            "a fraction between 0 and 1",
-            self.tremor_modulation,
-        )
-        require(0 <= self.delay_s <= 0.5, "delay_s", "a delay between 0 and 0.5 s", self.delay_s)
+        check_bounds(self)
         critical = 2 * math.sqrt(self.stiffness_n_m * self.mass_kg)
         require(
             self.damping_ns_m >= 0.15 * critical - 1e-12,
@@ -280,12 +294,6 @@ class HandProfile:
             f"at least 1.5 delay_s + 2 (mass_kg + {DEVICE_MASS_KG}) / damping_ns_m = "
             f"{self.min_correction_time_s:.3g} s (else the delayed visual correction oscillates)",
             self.correction_time_s,
-        )
-        require(
-            0 <= self.feedforward_gain <= 1.5,
-            "feedforward_gain",
-            "a gain between 0 and 1.5",
-            self.feedforward_gain,
         )
         require(
             0 < self.tremor_bandwidth_hz < 2 * self.tremor_hz,
@@ -304,12 +312,6 @@ class HandProfile:
             "noise_high_hz",
             "0 < noise_low_hz < noise_high_hz <= 200 Hz",
             self.noise_high_hz,
-        )
-        require(
-            0.05 < self.wander_high_hz <= 2,
-            "wander_high_hz",
-            "0.05 < f <= 2 Hz",
-            self.wander_high_hz,
         )
 
     @property
@@ -336,17 +338,14 @@ class PaperTransferConfig:
     (unknown; design.md §2). ``intention``: "trajectory" = ||C - N||, "latent" = ||f_C - f_N||.
     """
 
-    alpha: float = 1e-3
-    beta: float = 1e-3
-    step: float = 0.1
-    iterations: int = 1
+    alpha: float = bounded(1e-3, 0.0, 1e6)
+    beta: float = bounded(1e-3, 0.0, 1e6)
+    step: float = bounded(0.1, 0.0, 1e6)
+    iterations: int = bounded(1, 1, 1000)
     intention: typing.Literal["trajectory", "latent"] = "trajectory"
 
     def __post_init__(self) -> None:
-        for name in ("alpha", "beta", "step"):
-            value = getattr(self, name)
-            require(0 <= value <= 1e6, name, "a number between 0 and 1e6", value)
-        require(1 <= self.iterations <= 1000, "iterations", "1 to 1000", self.iterations)
+        check_bounds(self)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -363,38 +362,16 @@ class SkillTransferConfig:
     ``max_iterations``: cap on the gradient steps.
     """
 
-    max_deviation_m: float = 1e-3
-    start_deviation_m: float = 5e-5
-    bound_growth: float = 1.25
-    steps_per_bound: int = 10
-    target_gain_pct: float = 20.0
-    skill_weight: float = 0.0
-    max_iterations: int = 300
+    max_deviation_m: float = bounded(1e-3, 0.0, 0.01, "m", above=True)
+    start_deviation_m: float = bounded(5e-5, 0.0, 0.01, "m", above=True)
+    bound_growth: float = bounded(1.25, 1.01, 10.0)
+    steps_per_bound: int = bounded(10, 1, 1000)
+    target_gain_pct: float = bounded(20.0, 0.0, 100.0, "percentage points")
+    skill_weight: float = bounded(0.0, 0.0, 1e3)
+    max_iterations: int = bounded(300, 1, 10000)
 
     def __post_init__(self) -> None:
-        for name in ("max_deviation_m", "start_deviation_m"):
-            value = getattr(self, name)
-            require(0 < value <= 0.01, name, "a bound between 0 and 0.01 m", value)
-        require(1.01 <= self.bound_growth <= 10, "bound_growth", "1.01 to 10", self.bound_growth)
-        require(
-            1 <= self.steps_per_bound <= 1000,
-            "steps_per_bound",
-            "1 to 1000",
-            self.steps_per_bound,
-        )
-        require(
-            0 <= self.target_gain_pct <= 100,
-            "target_gain_pct",
-            "0 to 100 percentage points",
-            self.target_gain_pct,
-        )
-        require(0 <= self.skill_weight <= 1e3, "skill_weight", "0 to 1000", self.skill_weight)
-        require(
-            1 <= self.max_iterations <= 10000,
-            "max_iterations",
-            "1 to 10000",
-            self.max_iterations,
-        )
+        check_bounds(self)
 
 
 #: stiffness limit of the guidance spring, N/m (the Phantom's ~3.5 N/mm)
@@ -430,71 +407,29 @@ class GuidanceConfig:
     ``random_force_n``: per-axis amplitude of the ``random`` policy's force, N.
     """
 
-    stiffness_n_m: tuple[float, float, float] = (100.0, 100.0, 100.0)
-    skill_stiffness_n_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    damping_ns_m: float = 40.0
+    stiffness_n_m: tuple[float, float, float] = bounded(
+        (100.0, 100.0, 100.0), 0.0, MAX_GUIDANCE_STIFFNESS, "N/m"
+    )
+    skill_stiffness_n_m: tuple[float, float, float] = bounded(
+        (0.0, 0.0, 0.0), 0.0, MAX_GUIDANCE_STIFFNESS, "N/m"
+    )
+    damping_ns_m: float = bounded(40.0, 0.0, MAX_GUIDANCE_DAMPING, "N s/m")
     predictor: typing.Literal["extrapolate", "median"] = "extrapolate"
-    median_k: int = 5
+    median_k: int = bounded(5, 1, 60, "samples")
     mentor: str = "squiggly-expert"
     weights: str = ""
-    update_every: int = 15
-    min_history_s: float = 2.0
-    energy_tank_j: float = 0.02
-    voluntary_cutoff_hz: float = 8.0
-    canceller_band_hz: tuple[float, float] = (6.0, 12.0)
-    fixture_damping_ns_m: float = 2.0
-    random_force_n: float = 1.0
+    update_every: int = bounded(15, 1, 300, "samples")
+    min_history_s: float = bounded(2.0, 0.1, 20.0, "s")
+    energy_tank_j: float = bounded(0.02, 0.0, 1.0, "J")
+    #: below the tremor band
+    voluntary_cutoff_hz: float = bounded(8.0, 0.5, 8.0, "Hz")
+    canceller_band_hz: tuple[float, float] = bounded((6.0, 12.0), 0.5, 14.0, "Hz")
+    fixture_damping_ns_m: float = bounded(2.0, 0.0, MAX_GUIDANCE_DAMPING, "N s/m")
+    random_force_n: float = bounded(1.0, 0.0, 8.5, "N")
     paper: PaperTransferConfig = dataclasses.field(default_factory=PaperTransferConfig)
     skill: SkillTransferConfig = dataclasses.field(default_factory=SkillTransferConfig)
 
     def __post_init__(self) -> None:
-        for name in ("stiffness_n_m", "skill_stiffness_n_m"):
-            value = getattr(self, name)
-            require(
-                len(value) == 3 and all(0 <= k <= MAX_GUIDANCE_STIFFNESS for k in value),
-                name,
-                f"three stiffnesses between 0 and {MAX_GUIDANCE_STIFFNESS:g} N/m",
-                value,
-            )
-        require(
-            0 <= self.damping_ns_m <= MAX_GUIDANCE_DAMPING,
-            "damping_ns_m",
-            f"a damping between 0 and {MAX_GUIDANCE_DAMPING:g} N s/m",
-            self.damping_ns_m,
-        )
-        require(1 <= self.median_k <= 60, "median_k", "1 to 60 samples", self.median_k)
-        require(
-            1 <= self.update_every <= 300, "update_every", "1 to 300 samples", self.update_every
-        )
-        require(
-            0.1 <= self.min_history_s <= 20,
-            "min_history_s",
-            "0.1 to 20 s",
-            self.min_history_s,
-        )
-        require(0 <= self.energy_tank_j <= 1, "energy_tank_j", "0 to 1 J", self.energy_tank_j)
+        check_bounds(self)
         low, high = self.canceller_band_hz
-        require(
-            0.5 <= low < high <= 14.0,
-            "canceller_band_hz",
-            "a band [low, high] within 0.5 to 14 Hz",
-            self.canceller_band_hz,
-        )
-        require(
-            0 <= self.fixture_damping_ns_m <= MAX_GUIDANCE_DAMPING,
-            "fixture_damping_ns_m",
-            f"0 to {MAX_GUIDANCE_DAMPING:g} N s/m",
-            self.fixture_damping_ns_m,
-        )
-        require(
-            0 <= self.random_force_n <= 8.5,
-            "random_force_n",
-            "0 to 8.5 N",
-            self.random_force_n,
-        )
-        require(
-            0.5 <= self.voluntary_cutoff_hz <= 8,
-            "voluntary_cutoff_hz",
-            "0.5 to 8 Hz (below the tremor band)",
-            self.voluntary_cutoff_hz,
-        )
+        require(low < high, "canceller_band_hz", "a band [low, high] with low < high", (low, high))

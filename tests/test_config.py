@@ -2,9 +2,22 @@
 
 from __future__ import annotations
 
+import dataclasses
+import math
+
 import pytest
 
-from skillsim.config import ConfigError, HandProfile, SimConfig, build, replace
+from skillsim.config import (
+    ConfigError,
+    DeviceConfig,
+    GuidanceConfig,
+    HandProfile,
+    PaperTransferConfig,
+    SimConfig,
+    SkillTransferConfig,
+    build,
+    replace,
+)
 
 
 def test_default_time_base_is_33_physics_steps_per_sample():
@@ -43,3 +56,36 @@ def test_replace_validates_like_build():
 
 def test_integers_are_accepted_where_numbers_are_expected():
     assert build(HandProfile, {"stiffness_n_m": 150}, "x").stiffness_n_m == 150.0
+
+
+BOUNDED = [
+    (cls, f)
+    for cls in (
+        SimConfig,
+        DeviceConfig,
+        HandProfile,
+        PaperTransferConfig,
+        SkillTransferConfig,
+        GuidanceConfig,
+    )
+    for f in dataclasses.fields(cls)
+    if "bounds" in f.metadata
+]
+
+
+@pytest.mark.parametrize(("cls", "field"), BOUNDED, ids=[f.name for _, f in BOUNDED])
+def test_every_declared_range_is_checked_with_the_field_and_its_unit(cls, field):
+    low, high, above = field.metadata["bounds"]
+    default = getattr(cls(), field.name)
+    outside = (low - 1.0) if not above else low  # just outside the lower end
+    value = tuple(outside for _ in default) if isinstance(default, tuple) else outside
+    if isinstance(default, int) and not isinstance(default, bool):
+        value = int(low) - 1 if not above else int(low)
+    with pytest.raises(ConfigError, match=rf"^{field.name}: expected .*{field.metadata['unit']}"):
+        dataclasses.replace(cls(), **{field.name: value})
+    if math.isfinite(high):
+        too_big = (
+            tuple(high * 2 + 1 for _ in default) if isinstance(default, tuple) else high * 2 + 1
+        )
+        with pytest.raises(ConfigError, match=rf"^{field.name}: "):
+            dataclasses.replace(cls(), **{field.name: too_big})

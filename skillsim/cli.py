@@ -28,6 +28,7 @@ from rich.table import Table
 from skillsim import interrupts, trial
 from skillsim import scenario as scenario_mod
 from skillsim.config import (
+    ConfigError,
     GuidanceConfig,
     PaperTransferConfig,
     SkillsimError,
@@ -44,7 +45,7 @@ from skillsim.outputs import (
     write_json,
 )
 from skillsim.policy import GUIDANCE
-from skillsim.scenario import MAX_DURATION_S
+from skillsim.scenario import MAX_DURATION_S, check_duration
 from skillsim.session import (
     Session,
     SessionConfig,
@@ -127,8 +128,11 @@ def _console(json_path: Path | None) -> Console:
 def _check_duration(
     ctx: click.Context, param: click.Parameter, value: float | None
 ) -> float | None:
-    if value is not None and not (math.isfinite(value) and 1.0 <= value <= MAX_DURATION_S):
-        raise click.BadParameter(f"expected 1 to {MAX_DURATION_S:g} s, got {value!r}")
+    if value is not None:
+        try:
+            check_duration(value, "")
+        except ConfigError as exc:
+            raise click.BadParameter(str(exc).removeprefix(": ")) from None
     return value
 
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, ClassVar, Literal
@@ -199,6 +200,18 @@ class Placement:
     plane: Literal["horizontal", "frontal", "sagittal"] = "horizontal"
 
 
+def check_duration(value: float, key: str = "duration_s") -> float:
+    """The one rule for a trial's length: 1 to ``MAX_DURATION_S`` s, finite; else a
+    :class:`ConfigError` naming ``key``."""
+    require(
+        math.isfinite(value) and 1.0 <= value <= MAX_DURATION_S,
+        key,
+        f"a duration from 1 to {MAX_DURATION_S:g} s",
+        value,
+    )
+    return value
+
+
 @dataclasses.dataclass(frozen=True)
 class Timing:
     """How the target moves: trial length, number of laps, start ramp for closed paths."""
@@ -208,12 +221,7 @@ class Timing:
     ramp_s: float = 1.5
 
     def __post_init__(self) -> None:
-        require(
-            1.0 <= self.duration_s <= MAX_DURATION_S,
-            "duration_s",
-            f"a duration between 1 and {MAX_DURATION_S:g} s",
-            self.duration_s,
-        )
+        check_duration(self.duration_s)
         require(
             1 <= self.laps <= MAX_REPEATS, "laps", f"an integer from 1 to {MAX_REPEATS}", self.laps
         )

@@ -45,7 +45,7 @@ from skillsim.policy import (
     policy_factory,
     user_frame,
 )
-from skillsim.scenario import MAX_DURATION_S, Scenario
+from skillsim.scenario import Scenario, check_duration
 from skillsim.scenario import load as load_scenario
 from skillsim.trace import Trace
 
@@ -101,12 +101,7 @@ class SessionConfig:
 
     def __post_init__(self) -> None:
         if self.duration_s is not None:
-            require(
-                math.isfinite(self.duration_s) and 1.0 <= self.duration_s <= MAX_DURATION_S,
-                "duration_s",
-                f"a duration between 1 and {MAX_DURATION_S:g} s",
-                self.duration_s,
-            )
+            check_duration(self.duration_s)
         require(
             self.guidance in GUIDANCE or is_user_policy(self.guidance),
             "guidance",

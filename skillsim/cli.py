@@ -28,7 +28,6 @@ from rich.table import Table
 from skillsim import interrupts, trial
 from skillsim import scenario as scenario_mod
 from skillsim.config import (
-    ConfigError,
     GuidanceConfig,
     PaperTransferConfig,
     SkillsimError,
@@ -40,7 +39,7 @@ from skillsim.jobs import SweepInterrupted
 from skillsim.outputs import (
     check_folder,
     check_outputs,
-    is_stdout,
+    reaches_stdout,
     write_folder,
     write_json,
 )
@@ -69,6 +68,18 @@ mentor_option = click.option(
     help="A library mentor (TASK-expert or TASK-right, TASK a built-in scenario) or a "
     ".csv/.npy file of positions (m, 30 Hz) whose first 20 s are the window.",
 )
+
+
+def json_option(what: str):
+    """``--json PATH`` (``-``: standard output); ``what`` starts its help."""
+    return click.option(
+        "--json",
+        "json_path",
+        type=click.Path(path_type=Path, allow_dash=True),
+        help=f"{what} ('-': standard output).",
+    )
+
+
 seed_option = click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
 
 stderr = Console(stderr=True)
@@ -115,25 +126,15 @@ def _spawn_viewer(path: Path) -> None:
         stderr.print(f"skillsim: warning: could not start the Rerun viewer ({exc})")
 
 
-#: names of standard output besides "-"
-STDOUT_PATHS = ("/dev/stdout", "/dev/fd/1", "/proc/self/fd/1")
-
-
 def _console(json_path: Path | None) -> Console:
     """Where tables are printed: standard output, unless the JSON goes there."""
-    to_stdout = json_path is not None and (is_stdout(json_path) or str(json_path) in STDOUT_PATHS)
-    return stderr if to_stdout else stdout
+    return stderr if json_path is not None and reaches_stdout(json_path) else stdout
 
 
 def _check_duration(
     ctx: click.Context, param: click.Parameter, value: float | None
 ) -> float | None:
-    if value is not None:
-        try:
-            check_duration(value, "")
-        except ConfigError as exc:
-            raise click.BadParameter(str(exc).removeprefix(": ")) from None
-    return value
+    return value if value is None else check_duration(value, "--duration")
 
 
 def _check_outputs(record: Path | None, json_path: Path | None) -> None:
@@ -183,12 +184,7 @@ def cli() -> None:
 )
 @seed_option
 @click.option("--record", type=click.Path(path_type=Path), help="Write a Rerun recording (.rrd).")
-@click.option(
-    "--json",
-    "json_path",
-    type=click.Path(path_type=Path, allow_dash=True),
-    help="Write the figures as JSON ('-': standard output).",
-)
+@json_option("Write the figures as JSON")
 @click.option("--spawn", is_flag=True, help="Open the Rerun viewer on the recording.")
 @click.option("--tremor-amp", type=float, help="Tremor RMS at the tip, mm.")
 @click.option("--tremor-hz", type=float, help="Tremor centre frequency, Hz.")
@@ -435,12 +431,7 @@ def _load_weights(path: Path | None):
     show_default=True,
     help="Samples between window starts (the window length: back-to-back 20 s windows).",
 )
-@click.option(
-    "--json",
-    "json_path",
-    type=click.Path(path_type=Path, allow_dash=True),
-    help="Write the result ('-': standard output).",
-)
+@json_option("Write the result")
 def assess(
     file: Path | None,
     scenario: str | None,
@@ -498,12 +489,7 @@ def assess(
 )
 @weights_option
 @click.option("--record", type=click.Path(path_type=Path), help="Write N, C, low-pass as .rrd.")
-@click.option(
-    "--json",
-    "json_path",
-    type=click.Path(path_type=Path, allow_dash=True),
-    help="Write the figures ('-': standard output).",
-)
+@json_option("Write the figures")
 def transfer(
     scenario: str,
     hand: str,

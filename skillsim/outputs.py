@@ -71,24 +71,32 @@ def _chain(path: Path) -> tuple[Path, bool]:
     raise OutputError(f"{path}: cannot follow the symlink (more than {MAX_LINKS} links)")
 
 
-def destination(path: Path) -> Path:
-    """Where writing ``path`` lands: the final target of a symlink chain, else ``path``
-    itself (also for a chain to a file descriptor, which is written in place)."""
-    end, descriptor = _chain(Path(path))
-    return Path(path) if descriptor else end
-
-
-def in_place(path: Path) -> bool:
-    """Whether ``path`` is written to directly, never replaced: a character device, FIFO or
-    socket (``/dev/null``, a named pipe), or an open file descriptor (``/dev/stdout``)."""
-    end, descriptor = _chain(Path(path))
+def destination(path: Path) -> tuple[Path, bool]:
+    """Where writing ``path`` lands, and whether it is written there in place (never
+    replaced). The target is the end of a symlink chain, or ``path`` itself for a chain to an
+    open file descriptor (``/dev/stdout``); in place are descriptors and character devices,
+    FIFOs and sockets (``/dev/null``, a named pipe)."""
+    path = Path(path)
+    end, descriptor = _chain(path)
     if descriptor:
-        return True
+        return path, True
     try:
         mode = os.stat(end).st_mode
     except OSError:
+        return end, False
+    return end, stat.S_ISCHR(mode) or stat.S_ISFIFO(mode) or stat.S_ISSOCK(mode)
+
+
+def reaches_stdout(path: Path | str) -> bool:
+    """Whether writing ``path`` lands on this process's standard output: ``-``, or a path to
+    the same open file (``/dev/stdout``, ``/dev/fd/1``, a pipe or terminal it names)."""
+    if is_stdout(path):
+        return True
+    try:
+        here, there = os.stat(path), os.fstat(sys.stdout.fileno())
+    except (OSError, ValueError, AttributeError):  # no such path, or stdout is not a file
         return False
-    return stat.S_ISCHR(mode) or stat.S_ISFIFO(mode) or stat.S_ISSOCK(mode)
+    return (here.st_dev, here.st_ino) == (there.st_dev, there.st_ino)
 
 
 def check_writable(path: Path, option: str, allow_stdout: bool = False) -> None:
@@ -99,10 +107,10 @@ def check_writable(path: Path, option: str, allow_stdout: bool = False) -> None:
         if allow_stdout:
             return
         raise OutputError(f"{option} -: standard output is only for --json")
-    target = destination(path)
+    target, direct = destination(path)
     if target.is_dir():
         raise OutputError(f"{option} {path}: is a directory; expected a file path")
-    if in_place(target):
+    if direct:
         if not os.access(target, os.W_OK):
             raise OutputError(f"{option} {path}: cannot write there (permission denied)")
         return
@@ -123,9 +131,10 @@ def check_outputs(named: dict[str, Path | None], allow_stdout: tuple[str, ...] =
     given = {option: path for option, path in named.items() if path is not None}
     seen: dict[Path, str] = {}
     for option, path in given.items():
-        if is_stdout(path) or in_place(path):
+        target, direct = destination(path)
+        if is_stdout(path) or direct:
             continue
-        target = destination(path).resolve()
+        target = target.resolve()
         if target in seen:
             raise OutputError(f"{option} {path}: the same file as {seen[target]}")
         seen[target] = option
@@ -136,9 +145,9 @@ def check_outputs(named: dict[str, Path | None], allow_stdout: tuple[str, ...] =
 def publish(source: Path, path: Path) -> None:
     """Put the complete file ``source`` at ``path`` as described in the module docstring;
     ``source`` is moved (a file) or copied (a stream). Raises :class:`OutputError`."""
-    target = destination(path)
+    target, direct = destination(path)
     try:
-        if in_place(target):
+        if direct:
             with open(source, "rb") as src, open(target, "ab") as dst:  # no truncation
                 shutil.copyfileobj(src, dst)
             return
@@ -166,8 +175,8 @@ def atomic(path: Path) -> Iterator[Path]:
     ``path`` (:func:`publish`), on any error it is removed, so a half-written file never
     appears under the final name. An ``OSError`` while writing becomes :class:`OutputError`."""
     path = Path(path)
-    target = destination(path)
-    folder = None if in_place(target) else target.parent
+    target, direct = destination(path)
+    folder = None if direct else target.parent
     try:
         fd, name = tempfile.mkstemp(dir=folder, prefix=f".{target.name}.", suffix=".part")
     except OSError as exc:

@@ -25,10 +25,10 @@ def pyplot():
     return plt
 
 
-def _save(fig, path: Path) -> Path:
-    """Lay out, write and close ``fig``."""
+def _save(fig, path: Path, rect: tuple[float, float, float, float] = (0, 0, 1, 1)) -> Path:
+    """Lay out (within ``rect`` of the figure), write and close ``fig``."""
     plt = pyplot()
-    fig.tight_layout()
+    fig.tight_layout(rect=rect)
     with writing(path) as target:
         fig.savefig(target, dpi=DPI)
     plt.close(fig)
@@ -62,11 +62,7 @@ def compare_figure(
         ax.set_title(label, fontsize=10)
     handles, names = axes[0][0].get_legend_handles_labels()
     fig.legend(handles, names, loc="lower center", ncol=len(policies), frameon=False)
-    fig.tight_layout(rect=(0, 0.1, 1, 1))
-    with writing(path) as target:
-        fig.savefig(target, dpi=DPI)
-    plt.close(fig)
-    return path
+    return _save(fig, path, rect=(0, 0.1, 1, 1))  # the legend below the panels
 
 
 # --- skillsim reproduce ----------------------------------------------------------------------

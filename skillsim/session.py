@@ -57,7 +57,6 @@ MAX_TRACKING_ERROR_M = 0.15
 #: loop counts as unstable (a stable guidance injects millijoules)
 MAX_INJECTED_ENERGY_J = 0.25
 ENERGY_WINDOW_S = 1.0
-#: tremor, noise and ApEn of a trace this short or shorter are not reported (None)
 
 
 class SimulationDiverged(SkillsimError):
@@ -157,6 +156,9 @@ class Session:
             if policy is not None
             else policy_factory(config.guidance)(config.guidance_config)
         )
+        #: whether ``config.guidance`` names a user's policy (module:attr, a policy file): its
+        #: errors stop the run in one line; a built-in policy's errors propagate as they are
+        self._user_policy = is_user_policy(config.guidance)
         seeds = np.random.SeedSequence(config.seed).spawn(2)
         spec = load_spec()
         trainee.attach_hand(spec, config.hand, TIP_SITE, ORIGIN_SITE)
@@ -219,6 +221,8 @@ class Session:
         except FloatingPointError as exc:
             raise self._diverged(observation.index, str(exc)) from None
         except Exception as exc:
+            if not self._user_policy:
+                raise
             raise self._policy_failed(observation.index, exc) from exc
 
     def start(self) -> Trace:
@@ -248,6 +252,8 @@ class Session:
         try:
             self.policy.reset(self)
         except Exception as exc:
+            if not self._user_policy:
+                raise
             raise self._policy_failed(0, exc) from exc
         self._peak = 0.0
         self._device_active = True  # motor torques may be non-zero
@@ -316,6 +322,8 @@ class Session:
         except FloatingPointError as exc:
             raise self._diverged(i, str(exc)) from None
         except Exception as exc:
+            if not self._user_policy:
+                raise
             raise self._policy_failed(i, exc) from exc
         self.trace.device_force[i] = total / steps
         self.trace.device_energy[i] = energy
@@ -368,10 +376,7 @@ class Session:
 
     def _policy_failed(self, index: int, exc: Exception) -> PolicyFailed:
         """The error for an exception ``exc`` raised in a user's policy at sample ``index``:
-        one line with the policy, the exception and the user's file:line. An exception that
-        did not come from a user's policy is re-raised as it is (a bug of ours)."""
-        if not is_user_policy(self.config.guidance):
-            raise exc
+        one line with the policy, the exception and the user's file:line."""
         if isinstance(exc, SkillsimError):  # our check of what the policy returned
             reason = str(exc)
         else:

@@ -22,10 +22,9 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import torch
 
 from skillsim import mentors
-from skillsim.config import PaperTransferConfig, SkillTransferConfig
 from skillsim.guidance import load_skillnet
 from skillsim.session import Session, SessionConfig, trial_config
-from skillsim.transfer import Transfer, make_transfer
+from skillsim.transfer import PaperTransferConfig, SkillTransferConfig, Transfer, make_transfer
 
 
 def left_squiggly(duration_s: float | None = None, guidance: str = "none") -> SessionConfig:

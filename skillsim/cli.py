@@ -6,129 +6,35 @@ Bad input ends with a one-line ``skillsim: error: ...`` on stderr and exit code 
 
 from __future__ import annotations
 
-import contextlib
-import math
+import dataclasses
 import os
-import shutil
-import subprocess
 import sys
 import tempfile
 import traceback
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 import click
 import mujoco
-from rich import box
-from rich.console import Console
-from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
-from rich.table import Table
 
-from skillsim import interrupts, trial
+from skillsim import interrupts, terminal, trial
 from skillsim import scenario as scenario_mod
-from skillsim.config import (
-    GuidanceConfig,
-    PaperTransferConfig,
-    SkillsimError,
-    SkillTransferConfig,
-    to_dict,
-)
+from skillsim.config import SkillsimError, to_dict
 from skillsim.guidance import guidance_overrides
-from skillsim.jobs import SweepInterrupted
-from skillsim.outputs import (
-    check_folder,
-    check_outputs,
-    reaches_stdout,
-    write_folder,
-    write_json,
-)
-from skillsim.policy import GUIDANCE
+from skillsim.outputs import check_folder, check_outputs, write_folder, write_json
+from skillsim.policy import GUIDANCE, GuidanceConfig
 from skillsim.scenario import MAX_DURATION_S, check_duration
-from skillsim.session import (
-    Session,
-    SessionConfig,
-    SimulationDiverged,
-    config_dict,
-    trial_config,
-)
+from skillsim.session import Session, SessionConfig, SimulationDiverged, config_dict, trial_config
 from skillsim.session import run as run_session
+from skillsim.skillnet.checkpoint import load_checkpoint
 from skillsim.skillnet.model import SkillNetConfig
 from skillsim.trainee import PROFILES, hand_overrides
-from skillsim.trial import sidecar
-
-#: options shared by several commands
-weights_option = click.option(
-    "--weights", type=click.Path(path_type=Path), help="A SkillNet checkpoint."
-)
-mentor_option = click.option(
-    "--mentor",
-    default=GuidanceConfig.mentor,
-    show_default=True,
-    help="A library mentor (TASK-expert or TASK-right, TASK a built-in scenario) or a "
-    ".csv/.npy file of positions (m, 30 Hz) whose first 20 s are the window.",
-)
+from skillsim.transfer import PaperTransferConfig, SkillTransferConfig
 
 
-def json_option(what: str):
-    """``--json PATH`` (``-``: standard output); ``what`` starts its help."""
-    return click.option(
-        "--json",
-        "json_path",
-        type=click.Path(path_type=Path, allow_dash=True),
-        help=f"{what} ('-': standard output).",
-    )
-
-
-seed_option = click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True)
-
-stderr = Console(stderr=True)
-stdout = Console()
-
-
-def _print_summary(figures: dict[str, Any], console: Console) -> None:
-    table = Table(title=f"{figures['scenario']} · {figures['hand']} hand · {figures['guidance']}")
-    table.add_column("measure")
-    table.add_column("value", justify="right")
-    rows = [
-        ("tracking RMSE", f"{figures['tracking_rmse_mm']:.3f} mm"),
-        ("tremor energy (8-12 Hz RMS)", f"{figures['tremor_energy']:.4f} mm"),
-        ("noise energy (>=13 Hz RMS)", f"{figures['noise_energy']:.4f} mm"),
-        ("approximate entropy", "n/a" if figures["apen"] is None else f"{figures['apen']:.3f}"),
-        ("mean device force", f"{figures['mean_force_n']:.3f} N"),
-        ("peak device force", f"{figures['peak_force_n']:.3f} N"),
-        *(
-            [
-                ("guided samples", f"{100 * figures['guided_fraction']:.0f} %"),
-                ("mean novice probability (eps)", f"{figures['mean_novice_prob']:.3f}"),
-                ("max deviation |C - N|", f"{figures['max_deviation_mm']:.3f} mm"),
-            ]
-            if figures.get("mean_novice_prob") is not None
-            else []
-        ),
-        ("sim time", f"{figures['sim_seconds']:.1f} s"),
-        ("wall time", f"{figures['wall_seconds']:.2f} s"),
-        ("real-time factor", f"{figures['realtime_factor']:.0f}x"),
-    ]
-    for name, value in rows:
-        table.add_row(name, value)
-    console.print(table)
-
-
-def _spawn_viewer(path: Path) -> None:
-    viewer = shutil.which("rerun")
-    if viewer is None:
-        stderr.print("skillsim: warning: no Rerun viewer found; open the .rrd file later")
-        return
-    try:
-        subprocess.Popen([viewer, str(path)], start_new_session=True)
-    except OSError as exc:
-        stderr.print(f"skillsim: warning: could not start the Rerun viewer ({exc})")
-
-
-def _console(json_path: Path | None) -> Console:
-    """Where tables are printed: standard output, unless the JSON goes there."""
-    return stderr if json_path is not None and reaches_stdout(json_path) else stdout
+def option(*names: str, **kwargs):
+    """``click.option`` that shows its default in the help when it has one."""
+    return click.option(*names, show_default="default" in kwargs, **kwargs)
 
 
 def _check_duration(
@@ -137,16 +43,47 @@ def _check_duration(
     return value if value is None else check_duration(value, "--duration")
 
 
-def _check_outputs(record: Path | None, json_path: Path | None) -> None:
-    """Fail before any work if an output cannot be written or two outputs share a file."""
-    check_outputs(
-        {
-            "--record": record,
-            "--record (its config)": None if record is None else sidecar(record),
-            "--json": json_path,
-        },
-        allow_stdout=("--json",),
-    )
+def _names(ctx: click.Context, param: click.Parameter, value: str) -> tuple[str, ...]:
+    """A comma-separated list as a tuple of its non-empty names."""
+    return tuple(name.strip() for name in value.split(",") if name.strip())
+
+
+#: options shared by several commands
+PATH = click.Path(path_type=Path)
+seed_option = option("--seed", type=click.IntRange(min=0), default=0)
+weights_option = option("--weights", type=PATH, help="A SkillNet checkpoint.")
+workers_option = option("--workers", type=click.IntRange(1, 64), default=2, help="Processes.")
+scenario_option = option("--scenario", default="squiggly", help="Built-in name or .toml path.")
+mentor_option = option(
+    "--mentor",
+    default=GuidanceConfig.mentor,
+    help="A library mentor (TASK-expert or TASK-right, TASK a built-in scenario) or a "
+    ".csv/.npy file of positions (m, 30 Hz) whose first 20 s are the window.",
+)
+
+
+def hand_option(default: str):
+    """``--hand``, one of the named profiles."""
+    return option("--hand", type=click.Choice(sorted(PROFILES)), default=default)
+
+
+def duration_option(help: str):
+    """``--duration`` in simulated seconds, checked by the scenario's rule."""
+    return option("--duration", type=float, callback=_check_duration, help=help)
+
+
+def json_option(what: str):
+    """``--json PATH`` (``-``: standard output); ``what`` starts its help."""
+    dash = click.Path(path_type=Path, allow_dash=True)
+    return option("--json", "json_path", type=dash, help=f"{what} ('-': standard output).")
+
+
+def _write_folder(out: Path, write: Callable[[Path], list[Path]]) -> None:
+    """Fill the folder ``out`` with the files ``write(folder)`` makes (Ctrl-C and SIGTERM held
+    until they are complete) and name them."""
+    with interrupts.held():
+        written = write_folder(out, write)
+    terminal.stderr.print(f"written: {', '.join(p.name for p in written)} in {out}")
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -156,46 +93,35 @@ def cli() -> None:
 
 
 @cli.command()
-@click.option(
-    "--scenario", default="squiggly", show_default=True, help="Built-in name or .toml path."
-)
-@click.option("--hand", type=click.Choice(sorted(PROFILES)), default="right", show_default=True)
-@click.option(
+@scenario_option
+@hand_option("right")
+@option(
     "--guidance",
     default="skill",
-    show_default=True,
     help=f"One of {', '.join(GUIDANCE)}; or module:attr (a GuidancePolicy subclass or a "
     "function observation -> force in N); or a Stable-Baselines3 .zip trained on "
     "skillsim/Guidance-v0 (extra 'rl').",
 )
 @mentor_option
-@click.option(
-    "--stiffness", type=float, help="K of the paper and fixture springs, N/m (all axes) [100]."
-)
-@click.option(
-    "--damping", type=float, help="B of the skill, damping and canceller policies, N s/m [40]."
-)
+@option("--stiffness", type=float, help="K of the paper and fixture springs, N/m (all axes) [100].")
+@option("--damping", type=float, help="B of the skill, damping and canceller policies, N s/m [40].")
 @weights_option
-@click.option(
-    "--duration",
-    type=float,
-    callback=_check_duration,
-    help=f"Simulated seconds, 1 to {MAX_DURATION_S:g} [default: the scenario's].",
-)
+@duration_option(f"Simulated seconds, 1 to {MAX_DURATION_S:g} [default: the scenario's].")
 @seed_option
-@click.option("--record", type=click.Path(path_type=Path), help="Write a Rerun recording (.rrd).")
+@option("--record", type=PATH, help="Write a Rerun recording (.rrd).")
 @json_option("Write the figures as JSON")
-@click.option("--spawn", is_flag=True, help="Open the Rerun viewer on the recording.")
-@click.option("--tremor-amp", type=float, help="Tremor RMS at the tip, mm.")
-@click.option("--tremor-hz", type=float, help="Tremor centre frequency, Hz.")
-@click.option("--noise", type=float, help="High-frequency jitter RMS at the tip, mm.")
-@click.option("--delay", type=float, help="Visuomotor delay, s.")
-@click.option(
+@option("--spawn", is_flag=True, help="Open the Rerun viewer on the recording.")
+@option("--tremor-amp", type=float, help="Tremor RMS at the tip, mm.")
+@option("--tremor-hz", type=float, help="Tremor centre frequency, Hz.")
+@option("--noise", type=float, help="High-frequency jitter RMS at the tip, mm.")
+@option("--delay", type=float, help="Visuomotor delay, s.")
+@option(
     "--hand-param",
     "hand_params",
     multiple=True,
     metavar="KEY=VALUE",
-    help="Set any hand parameter in SI units (a field of skillsim.config.HandProfile); repeatable.",
+    help="Set any hand parameter in SI units (a field of skillsim.trainee.HandProfile); "
+    "repeatable.",
 )
 def run(
     scenario: str,
@@ -213,123 +139,54 @@ def run(
     hand_params: tuple[str, ...],
     **hand_flags: float | None,
 ) -> None:
-    """Simulate one trial and print its figures.
-
-    With --record, the resolved config is also saved beside the recording as NAME.config.json.
-    A diverged or interrupted run (Ctrl-C, SIGTERM) writes the recording and the JSON of the
-    samples before it, marked "diverged" or "interrupted".
-    """
+    """Simulate one trial and print its figures. --record also saves the resolved config as
+    NAME.config.json beside the recording. A diverged or interrupted run (Ctrl-C, SIGTERM)
+    writes what was asked for of the samples before it, marked "diverged" or "interrupted"."""
     task = scenario_mod.load(scenario)
     profile = hand_overrides(task.hand(PROFILES[hand]), hand_flags, hand_params)
-    config = SessionConfig(
-        scenario=task,
-        hand_name=hand,
-        hand=profile,
-        guidance=guidance,
-        guidance_config=guidance_overrides(mentor, stiffness, damping, weights),
-        seed=seed,
-        duration_s=duration,
-    )
+    guides = guidance_overrides(mentor, stiffness, damping, weights)
+    config = SessionConfig(task, hand, profile, guidance=guidance, guidance_config=guides)
+    config = dataclasses.replace(config, seed=seed, duration_s=duration)
     session = Session(config)  # builds the policy: its weights, mentor, user code
     if spawn and record is None:
         record = Path(tempfile.mkdtemp(prefix="skillsim-")) / "run.rrd"
-    _check_outputs(record, json_path)
-    with _progress("simulating", "samples", config.n_samples) as update:
+    trial.check_outputs(record, json_path)
+    with terminal.progress("simulating", "samples", config.n_samples) as update:
         outcome = trial.run(session, progress=lambda done, _: update(done))
-    with interrupts.held():
-        written = trial.write(outcome, record, json_path)
-    outcome.raise_stop(written)
-    _print_summary(outcome.figures, _console(json_path))
+    trial.finish(outcome, record, json_path)
+    terminal.console_for(json_path).print(terminal.run_table(outcome.figures))
     if record is not None:
-        stderr.print(f"recording: {record}")
-        if spawn:
-            _spawn_viewer(record)
-
-
-@contextlib.contextmanager
-def _progress(label: str, unit: str, total: int) -> Iterator[Callable[..., None]]:
-    """Yield ``update(done, status="")`` for a job of ``total`` units: a bar on a terminal,
-    else a plain line at the start, at every tenth and at the end (for logs)."""
-    if stderr.is_terminal:
-        with Progress(
-            TextColumn(f"[bold]{label}"),
-            BarColumn(),
-            TextColumn(f"{{task.completed}}/{{task.total}} {unit}"),
-            TextColumn("{task.fields[status]}"),
-            TimeRemainingColumn(),
-            console=stderr,
-            transient=True,
-        ) as bar:
-            job = bar.add_task(label, total=total, status="")
-            yield lambda done, status="": bar.update(job, completed=done, status=status)
-        return
-    step = max(1, math.ceil(total / 10))
-    shown = [0]
-
-    def update(done: int, status: str = "") -> None:
-        if done >= shown[0] + step or (done == total and shown[0] != total):
-            shown[0] = done
-            click.echo(f"skillsim: {label}: {done}/{total} {unit} {status}".rstrip(), err=True)
-
-    click.echo(f"skillsim: {label}: 0/{total} {unit}", err=True)
-    yield update
+        terminal.stderr.print(f"recording: {record}")
+    if spawn:
+        terminal.spawn_viewer(record)
 
 
 @cli.command()
-@click.option(
+@option(
     "--data",
     "data_spec",
     default="synthetic",
-    show_default=True,
     help="'synthetic' or 'jigsaws:PATH' (a JIGSAWS task folder or their parent).",
 )
-@click.option(
+@option(
     "--split",
     type=click.Choice(["louo", "loso"]),
     default="louo",
-    show_default=True,
     help="JIGSAWS evaluation: Leave One User Out or Leave One SuperTrial Out.",
 )
-@click.option(
-    "--out",
-    type=click.Path(path_type=Path),
-    default=Path("skillnet-run"),
-    show_default=True,
-    help="Folder for skillnet.safetensors and skillnet.json.",
-)
+@option("--out", type=PATH, default=Path("skillnet-run"), help="Folder for the checkpoint.")
 @seed_option
-@click.option(
-    "--epochs", type=click.IntRange(min=1, max=1000), help="Maximum epochs [default: 40]."
-)
-@click.option(
-    "--subjects",
-    type=click.IntRange(min=4, max=2000),
-    default=150,
-    show_default=True,
-    help="Synthetic training subjects per class.",
-)
-@click.option(
-    "--test-subjects",
-    type=click.IntRange(min=1, max=2000),
-    default=100,
-    show_default=True,
-    help="Held-out synthetic subjects per class (seeds never used in training).",
-)
-@click.option(
-    "--workers",
-    type=click.IntRange(min=1, max=64),
-    default=2,
-    show_default=True,
-    help="Processes simulating the synthetic cohort.",
-)
-@click.option(
+@option("--epochs", type=click.IntRange(min=1, max=1000), help="Maximum epochs [default: 40].")
+@option("--subjects", type=click.IntRange(4, 2000), default=150, help="Per class, synthetic.")
+@option("--test-subjects", type=click.IntRange(1, 2000), default=100, help="Held out, per class.")
+@workers_option
+@option(
     "--columns",
     default="20,21,22",
-    show_default=True,
     help="JIGSAWS: the one-based x,y,z columns (default: the master right tool tip).",
 )
-@click.option("--report", is_flag=True, help="Print the reference classifier beside SkillNet.")
-@click.option("--no-cache", is_flag=True, help="Regenerate the synthetic cohort.")
+@option("--report", is_flag=True, help="Print the reference classifier beside SkillNet.")
+@option("--no-cache", is_flag=True, help="Regenerate the synthetic cohort.")
 def train(
     data_spec: str,
     split: str,
@@ -351,32 +208,14 @@ def train(
 
     check_folder(out)
     config = training.TrainConfig(seed=seed, **({"epochs": epochs} if epochs else {}))
-
-    def fit(train_trials: list, val_trials: list, label: str, disjoint_by: str):
-        with _progress(f"training {label}", "epochs", config.epochs) as update:
-            return training.train(
-                train_trials,
-                val_trials,
-                config=config,
-                progress=lambda epoch, _, f: update(
-                    epoch, f"val loss {f['val_loss']:.3f} acc {f['val_accuracy']:.3f}"
-                ),
-                disjoint_by=disjoint_by,
-            )
-
+    fit = training.fitter(config, terminal.progress)
     if data_spec == "synthetic":
-        sets = {}
-        for name, cohort_config in cohort.synthetic_splits(seed, subjects, test_subjects).items():
-            total = cohort.n_trials(cohort_config)
-            with _progress(f"simulating {name} cohort", "trials", total) as update:
-                trials = cohort.generate(
-                    cohort_config, workers, lambda done, _: update(done), not no_cache
-                )
-            sets[name] = (to_dict(cohort_config), trials)
+        sets = cohort.synthetic_sets(
+            seed, subjects, test_subjects, workers, not no_cache, terminal.progress
+        )
         run = training.train_held_out(sets, config, fit)
     elif data_spec.startswith("jigsaws:"):
-        xyz = parse_columns(columns)
-        trials = read_jigsaws(Path(data_spec.removeprefix("jigsaws:")), xyz)
+        trials = read_jigsaws(Path(data_spec.removeprefix("jigsaws:")), parse_columns(columns))
         run = training.train_folds(trials, split, data_spec, config, fit)
     else:
         raise SkillsimError(f"--data {data_spec!r}: expected 'synthetic' or 'jigsaws:PATH'")
@@ -385,50 +224,22 @@ def train(
         weights, info = write_folder(
             out, lambda folder: list(save_checkpoint(run.model, folder / "skillnet", meta))
         )
-    _print_accuracies(run.rows, report)
-    stderr.print(f"checkpoint: {weights} (+ {info.name}); best epoch {run.history.best_epoch}")
-
-
-def _print_accuracies(rows: list[tuple[str, dict[str, Any]]], reference: bool) -> None:
-    table = Table(title="SkillNet held-out accuracy")
-    for column in ("evaluation", "classifier", "window acc.", "subject acc.", "windows"):
-        table.add_column(column)
-    for name, result in rows:
-        for classifier in ("skillnet", "reference") if reference else ("skillnet",):
-            r = result[classifier]
-            table.add_row(
-                name,
-                classifier,
-                f"{r['window_accuracy']:.3f}",
-                f"{r['subject_accuracy']:.3f}",
-                str(r.get("windows", "")),
-            )
-    stdout.print(table)
-
-
-def _load_weights(path: Path | None):
-    from skillsim.skillnet.checkpoint import DEFAULT_WEIGHTS, load_checkpoint
-
-    return load_checkpoint(path if path is not None else DEFAULT_WEIGHTS)
+    terminal.stdout.print(terminal.accuracy_table(run.rows, report))
+    best = run.history.best_epoch
+    terminal.stderr.print(f"checkpoint: {weights} (+ {info.name}); best epoch {best}")
 
 
 @cli.command()
-@click.argument("file", required=False, type=click.Path(path_type=Path))
-@click.option("--scenario", help="Simulate this scenario [default: squiggly].")
-@click.option("--hand", type=click.Choice(sorted(PROFILES)), default="right", show_default=True)
+@click.argument("file", required=False, type=PATH)
+@option("--scenario", help="Simulate this scenario [default: squiggly].")
+@hand_option("right")
 @seed_option
-@click.option(
-    "--duration",
-    type=float,
-    callback=_check_duration,
-    help="Simulated seconds [default: the scenario's].",
-)
+@duration_option("Simulated seconds [default: the scenario's].")
 @weights_option
-@click.option(
+@option(
     "--stride",
     type=click.IntRange(min=1),
     default=SkillNetConfig.window,
-    show_default=True,
     help="Samples between window starts (the window length: back-to-back 20 s windows).",
 )
 @json_option("Write the result")
@@ -449,7 +260,7 @@ def assess(
 
     if file is not None and scenario is not None:
         raise SkillsimError("give either FILE or --scenario, not both")
-    model, _ = _load_weights(weights)
+    model, _ = load_checkpoint(weights)
     window = model.config.window
     if file is not None:
         positions, source = read_positions(file, window), str(file)
@@ -461,34 +272,25 @@ def assess(
     if file is None:
         positions = check_positions(run_session(config).measured, window, f"--scenario {scenario}")
     result = assess_windows(model, positions, stride)
-    table = Table(title=f"SkillNet assessment · {source}")
-    for column in ("window", "from (s)", "to (s)", "expert probability"):
-        table.add_column(column, justify="right")
-    for k, row in enumerate(result["windows"]):
-        table.add_row(
-            str(k + 1), f"{row['start_s']:.1f}", f"{row['end_s']:.1f}", f"{row['expert_prob']:.3f}"
-        )
-    table.add_row("overall", "", "", f"{result['expert_prob']:.3f}")
-    _console(json_path).print(table)
+    terminal.console_for(json_path).print(terminal.assessment_table(result, source))
     if json_path is not None:
         write_json(json_path, {**result, "source": source, "weights": str(weights or "default")})
 
 
 @cli.command()
-@click.option("--scenario", default="squiggly", show_default=True, help="Built-in name or path.")
-@click.option("--hand", type=click.Choice(sorted(PROFILES)), default="left", show_default=True)
-@click.option("--method", type=click.Choice(["paper", "skill"]), default="skill", show_default=True)
+@scenario_option
+@hand_option("left")
+@option("--method", type=click.Choice(["paper", "skill"]), default="skill")
 @mentor_option
 @seed_option
-@click.option(
+@option(
     "--start",
     type=click.FloatRange(min=0),
     default=20.0,
-    show_default=True,
     help="Start of the trainee's 20 s window in the simulated trial, s.",
 )
 @weights_option
-@click.option("--record", type=click.Path(path_type=Path), help="Write N, C, low-pass as .rrd.")
+@option("--record", type=PATH, help="Write N, C, low-pass as .rrd.")
 @json_option("Write the figures")
 def transfer(
     scenario: str,
@@ -506,72 +308,38 @@ def transfer(
     from skillsim import mentors
     from skillsim import transfer as transfer_mod
 
-    model, _ = _load_weights(weights)
+    model, _ = load_checkpoint(weights)
     window, rate = model.config.window, model.config.rate_hz
-    config = transfer_mod.trainee_config(
-        scenario_mod.load(scenario), hand, seed, start, window, rate
-    )
+    trainee = trial.TraineeWindow.of(scenario_mod.load(scenario), hand, seed, start, window, rate)
     method_config = PaperTransferConfig() if method == "paper" else SkillTransferConfig()
     engine = transfer_mod.make_transfer(model, mentors.load(mentor, window), method_config)
-    _check_outputs(record, json_path)
-    with _progress("simulating the trainee", "samples", config.n_samples) as update:
-        trace = run_session(config, progress=lambda done, _: update(done))
-    first = round(start * rate)
-    trainee = trace.measured[first : first + window]
-    figures = transfer_mod.evaluate(engine, trainee)
-    windows = {"N": trainee, "C": figures.pop("enhanced"), "lowpass": figures.pop("lowpassed")}
+    trial.check_outputs(record, json_path)
+    with terminal.progress("simulating the trainee", "samples", trainee.config.n_samples) as update:
+        before = trainee.simulate(lambda done, _: update(done))
+    figures = transfer_mod.evaluate(engine, before)
+    windows = {"N": before, "C": figures.pop("enhanced"), "lowpass": figures.pop("lowpassed")}
     title = f"skill transfer · {method} · {scenario} · {hand} hand · mentor {mentor}"
-    _print_transfer(figures, title, _console(json_path))
+    terminal.print_transfer(figures, title, terminal.console_for(json_path))
     resolved = {
-        "session": config_dict(config),
+        "session": config_dict(trainee.config),
         "method": method,
         "transfer": to_dict(method_config),
         "mentor": mentor,
         "window_start_s": start,
         "weights": str(weights or "default"),
     }
+    result = {**figures, "method": method, "mentor": mentor}
     with interrupts.held():
-        if record is not None:
-            from skillsim import viz
-
-            viz.record_windows(windows, rate, record, resolved)
-            write_json(sidecar(record), resolved)
-        if json_path is not None:
-            result = {**figures, "method": method, "mentor": mentor, "config": resolved}
-            write_json(json_path, result)
-
-
-def _print_transfer(figures: dict[str, Any], title: str, console: Console) -> None:
-    table = Table(title=title)
-    for column in ("measure", "N (trainee)", "C (enhanced)", "low-pass of N"):
-        table.add_column(column, justify="right")
-    for key, label, fmt in (
-        ("expert_prob", "expert probability", "{:.3f}"),
-        ("apen", "approximate entropy", "{:.3f}"),
-        ("tremor_mm", "tremor energy (mm)", "{:.4f}"),
-        ("noise_mm", "noise energy (mm)", "{:.4f}"),
-        ("sparc", "SPARC", "{:.3f}"),
-        ("ldlj", "LDLJ", "{:.2f}"),
-    ):
-        row = (fmt.format(figures["windows"][w][key]) for w in ("N", "C", "lowpass"))
-        table.add_row(label, *row)
-    console.print(table)
-    console.print(
-        f"skill enhancement {figures['skill_enhancement_pct']:+.1f} points "
-        f"(low-pass {figures['lowpass_enhancement_pct']:+.1f}, cutoff "
-        f"{figures['lowpass_cutoff_hz']:.2f} Hz) · max deviation "
-        f"{figures['max_deviation_mm']:.3f} mm · {figures['iterations']} iterations, "
-        f"stopped: {figures['stop_reason']}"
-    )
+        trial.write_windows(windows, rate, record, json_path, result, resolved)
 
 
 @cli.command()
-@click.option("--out", type=click.Path(path_type=Path), required=True, help="Output folder.")
-@click.option("--windows", type=click.IntRange(2, 200), default=30, show_default=True)
-@click.option("--users", type=click.IntRange(1, 50), default=5, show_default=True)
-@click.option("--trials", type=click.IntRange(1, 50), default=6, show_default=True)
-@click.option("--seeds", type=click.IntRange(1, 100), default=10, show_default=True)
-@click.option("--workers", type=click.IntRange(1, 64), default=2, show_default=True)
+@option("--out", type=PATH, required=True, help="Output folder.")
+@option("--windows", type=click.IntRange(2, 200), default=30)
+@option("--users", type=click.IntRange(1, 50), default=5)
+@option("--trials", type=click.IntRange(1, 50), default=6)
+@option("--seeds", type=click.IntRange(1, 100), default=10)
+@workers_option
 @seed_option
 @weights_option
 def reproduce(out: Path, weights: Path | None, **sizes: int) -> None:
@@ -579,39 +347,32 @@ def reproduce(out: Path, weights: Path | None, **sizes: int) -> None:
     product's: OUT/report.md, OUT/results.json and PNG figures."""
     from skillsim import report
 
-    model, _ = _load_weights(weights)
+    model, _ = load_checkpoint(weights)
     config = report.ReproduceConfig(**sizes, weights=str(weights or ""))
     check_folder(out)
-    results = report.reproduce(model, config, progress=stderr.print)
-    with interrupts.held():
-        written = write_folder(out, lambda folder: report.write(results, folder))
-    stdout.print(report.markdown(results))
-    stderr.print(f"written: {', '.join(p.name for p in written)} in {out}")
+    results = report.reproduce(model, config, progress=terminal.stderr.print)
+    terminal.stdout.print(report.markdown(results))
+    _write_folder(out, lambda folder: report.write(results, folder))
 
 
 @cli.command(name="compare")
-@click.option(
+@option(
     "--policies",
     default="none,paper,skill,damping,canceller,fixture",
-    show_default=True,
+    callback=_names,
     help="Comma-separated policy names (as --guidance of `skillsim run` takes them).",
 )
-@click.option("--hands", default="left,right", show_default=True, help="Comma-separated hands.")
-@click.option("--seeds", type=click.IntRange(1, 1000), default=10, show_default=True)
-@click.option("--first-seed", type=click.IntRange(min=0), default=0, show_default=True)
-@click.option("--scenario", default="squiggly", show_default=True, help="Built-in name or path.")
-@click.option(
-    "--duration",
-    type=float,
-    callback=_check_duration,
-    help="Simulated seconds per run [default: the scenario's].",
-)
-@click.option("--out", type=click.Path(path_type=Path), help="Folder for the CSV, table, figure.")
-@click.option("--workers", type=click.IntRange(1, 64), default=2, show_default=True)
+@option("--hands", default="left,right", callback=_names, help="Comma-separated hands.")
+@option("--seeds", type=click.IntRange(1, 1000), default=10)
+@option("--first-seed", type=click.IntRange(min=0), default=0)
+@scenario_option
+@duration_option("Simulated seconds per run [default: the scenario's].")
+@option("--out", type=PATH, help="Folder for the CSV, table, figure.")
+@workers_option
 @mentor_option
 def compare_command(
-    policies: str,
-    hands: str,
+    policies: tuple[str, ...],
+    hands: tuple[str, ...],
     seeds: int,
     first_seed: int,
     scenario: str,
@@ -626,8 +387,8 @@ def compare_command(
     from skillsim import compare
 
     config = compare.CompareConfig(
-        policies=tuple(p.strip() for p in policies.split(",") if p.strip()),
-        hands=tuple(h.strip() for h in hands.split(",") if h.strip()),
+        policies=policies,
+        hands=hands,
         seeds=seeds,
         first_seed=first_seed,
         scenario=scenario,
@@ -637,46 +398,14 @@ def compare_command(
     )
     if out is not None:
         check_folder(out)
-    total = len(config.policies) * len(config.hands) * seeds
-    try:
-        with _progress("comparing", "runs", total) as update:
-            rows = compare.run(config, progress=lambda done, _: update(done))
-    except SweepInterrupted as exc:
-        partial = exc.results
-        finished = sum(r["status"] != "not run" for r in partial)
-        kept = "nothing written (no --out)"
-        if out is not None:
-            with interrupts.held():
-                write_folder(out, lambda folder: compare.write(partial, config, folder))
-            kept = f"{out / 'results.csv'} keeps them, marked incomplete"
-        raise KeyboardInterrupt(f"{finished} of {total} runs finished; {kept}") from exc.__cause__
-    _print_compare(rows, config)
+    with terminal.progress("comparing", "runs", len(policies) * len(hands) * seeds) as update:
+        rows = compare.sweep(config, out, progress=lambda done, _: update(done))
+    labels = {measure: compare.LABELS[measure] for measure in compare.MEASURES}
+    title = f"{scenario} · {{}} hand · {seeds} paired seeds · mean ± std".format
+    for table in terminal.compare_tables(compare.table(rows), labels, policies, hands, title):
+        terminal.stdout.print(table)
     if out is not None:
-        with interrupts.held():
-            written = write_folder(out, lambda folder: compare.write(rows, config, folder))
-        stderr.print(f"written: {', '.join(p.name for p in written)} in {out}")
-
-
-def _print_compare(rows: list[dict[str, Any]], config: Any) -> None:
-    from skillsim import compare
-
-    summary = compare.table(rows)
-    for hand in config.hands:
-        table = Table(
-            box=box.SIMPLE_HEAD,
-            title=f"{config.scenario} · {hand} hand · {config.seeds} paired seeds · mean ± std",
-        )
-        table.add_column("measure")
-        for policy in config.policies:
-            table.add_column(policy, justify="right")
-        entries = [summary[(policy, hand)] for policy in config.policies]
-        table.add_row("diverged runs", *(f"{e['diverged']}/{e['runs']}" for e in entries))
-        for measure in compare.MEASURES:
-            table.add_row(
-                compare.LABELS[measure],
-                *(f"{e[measure][0]:.3g}\n±{e[measure][1]:.2g}" for e in entries),
-            )
-        stdout.print(table)
+        _write_folder(out, lambda folder: compare.write(rows, config, folder))
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -1,6 +1,6 @@
 """Synthetic subjects: hand profiles sampled per skill class, run through the simulator.
 
-Every subject is a :class:`~skillsim.config.HandProfile` drawn from its class's distribution
+Every subject is a :class:`~skillsim.trainee.HandProfile` drawn from its class's distribution
 (below) and kept for all its trials; each trial is a real ``session`` run (Phantom + hand in
 MuJoCo, no guidance) on one of the cohort's tasks, recorded at 30 Hz from the encoder. The
 result is plain labelled arrays (:class:`skillsim.skillnet.data.Trial`), so ``skillnet/``
@@ -35,20 +35,21 @@ import json
 import os
 import zipfile
 from collections.abc import Callable
+from contextlib import AbstractContextManager
 from pathlib import Path
 from typing import Literal
 
 import numpy as np
 
 from skillsim import scenario
-from skillsim.config import HandProfile, require, to_dict
+from skillsim.config import require, to_dict
 from skillsim.jobs import map_jobs
 from skillsim.outputs import atomic
 from skillsim.resources import model_path, scenarios_dir
 from skillsim.session import Session, SessionConfig
 from skillsim.skillnet.data import Trial
 from skillsim.skillnet.model import EXPERT, NOVICE
-from skillsim.trainee import non_dominant
+from skillsim.trainee import HandProfile, non_dominant
 
 #: bump when the simulator or the sampling changes what a cohort contains
 COHORT_FORMAT = 1
@@ -222,6 +223,28 @@ def synthetic_splits(seed: int, subjects: int, test_subjects: int) -> dict[str, 
         split: CohortConfig(subjects_per_class=count, seed=seed, split=split)
         for split, count in sizes.items()
     }
+
+
+def synthetic_sets(
+    seed: int,
+    subjects: int,
+    test_subjects: int,
+    workers: int = 1,
+    use_cache: bool = True,
+    tracker: Callable[[str, str, int], AbstractContextManager[Callable[..., None]]] | None = None,
+) -> dict[str, tuple[dict[str, object], list[Trial]]]:
+    """The :func:`synthetic_splits` simulated (or loaded from the cache): split -> (its
+    cohort's config as data, its trials). ``tracker(label, "trials", total)`` (optional) gives
+    the ``update(done)`` each cohort reports to."""
+    sets = {}
+    for name, config in synthetic_splits(seed, subjects, test_subjects).items():
+        if tracker is None:
+            trials = generate(config, workers, use_cache=use_cache)
+        else:
+            with tracker(f"simulating {name} cohort", "trials", n_trials(config)) as update:
+                trials = generate(config, workers, lambda done, _: update(done), use_cache)
+        sets[name] = (to_dict(config), trials)
+    return sets
 
 
 def generate(

@@ -18,13 +18,13 @@ from typing import Any
 import numpy as np
 import torch
 
-from skillsim import plots
+from skillsim import interrupts, plots
 from skillsim import scenario as scenario_mod
-from skillsim.config import ConfigError, GuidanceConfig
+from skillsim.config import ConfigError
 from skillsim.guidance import load_skillnet
 from skillsim.jobs import SweepInterrupted, map_jobs
-from skillsim.outputs import writing
-from skillsim.policy import policy_factory
+from skillsim.outputs import write_folder, writing
+from skillsim.policy import GuidanceConfig, policy_factory
 from skillsim.session import Session, SimulationDiverged, trial_config
 from skillsim.skillnet.data import sliding_windows
 from skillsim.skillnet.model import expert_probability
@@ -158,6 +158,27 @@ def run(
             for row, (policy, _, _, hand, seed, _) in zip(exc.results, jobs, strict=True)
         ]
         raise
+
+
+def sweep(
+    config: CompareConfig, out: Path | None, progress: Callable[[int, int], None] | None = None
+) -> list[dict[str, Any]]:
+    """:func:`run`, then :func:`write` the rows into the folder ``out`` (None: nowhere). An
+    interrupted sweep writes the rows it has (marked incomplete) and raises a
+    ``KeyboardInterrupt`` that says so."""
+    try:
+        rows = run(config, progress)
+    except SweepInterrupted as exc:
+        partial = exc.results
+        finished = sum(r["status"] != "not run" for r in partial)
+        kept = "nothing written (no --out)"
+        if out is not None:
+            with interrupts.held():
+                write_folder(out, lambda folder: write(partial, config, folder))
+            kept = f"{out / 'results.csv'} keeps them, marked incomplete"
+        message = f"{finished} of {len(partial)} runs finished; {kept}"
+        raise KeyboardInterrupt(message) from exc.__cause__
+    return rows
 
 
 def not_run(policy: str, hand: str, seed: int) -> dict[str, Any]:

@@ -7,12 +7,13 @@ Everything is read by name (``models/phantom_premium.xml``).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import mujoco
 import numpy as np
 
-from skillsim.config import DeviceConfig, SkillsimError
+from skillsim.config import SkillsimError, bounded, check_bounds, require
 from skillsim.kinematics import inverse, within_limits
 from skillsim.resources import model_path
 
@@ -23,6 +24,56 @@ ORIGIN_SITE = "origin"
 
 #: d(MuJoCo joint angles)/d(Phantom q): yaw = q1, shoulder = q2, elbow = q3 - q2.
 _PHANTOM_TO_MUJOCO = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, -1.0, 1.0]])
+
+
+@dataclasses.dataclass(frozen=True)
+class SimConfig:
+    """Time base of the haptic loop.
+
+    ``sim_dt`` is the physics (servo) step, ``sample_dt`` the encoder sampling period that the
+    guidance policy and SkillNet see. ``sample_dt / sim_dt`` must be an integer: the default
+    1/990 s gives 33 physics steps per 1/30 s sample, the closest integer ratio to the
+    Phantom's 1 kHz servo loop (1/1000 s does not divide 1/30 s).
+    """
+
+    sim_dt: float = bounded(1.0 / 990.0, 0.0, 0.005, "s", above=True)
+    sample_dt: float = bounded(1.0 / 30.0, 0.0, math.inf, "s", above=True)
+
+    def __post_init__(self) -> None:
+        check_bounds(self)
+        ratio = self.sample_dt / self.sim_dt
+        require(
+            abs(ratio - round(ratio)) < 1e-6 and round(ratio) >= 1,
+            "sample_dt",
+            f"an integer multiple of sim_dt={self.sim_dt!r}",
+            self.sample_dt,
+        )
+
+    @property
+    def steps_per_sample(self) -> int:
+        """Physics steps between two encoder samples."""
+        return round(self.sample_dt / self.sim_dt)
+
+
+@dataclasses.dataclass(frozen=True)
+class DeviceConfig:
+    """Phantom Premium 1.5A limits and encoder model (datasheet figures, design.md §3)."""
+
+    #: saturation of |F| at the tip; at most the 8.5 N peak
+    max_force_n: float = bounded(8.5, 0.0, 8.5, "N", above=True)
+    #: nominal position resolution, 0.03 mm
+    encoder_resolution_m: float = bounded(3e-5, 0.0, math.inf, "m")
+    #: white sensor noise, standard deviation per axis
+    encoder_noise_m: float = bounded(5e-6, 0.0, math.inf, "m")
+    #: first-order filter on the differentiated encoder
+    velocity_cutoff_hz: float = bounded(60.0, 0.0, math.inf, "Hz", above=True)
+
+    def __post_init__(self) -> None:
+        check_bounds(self)
+
+
+#: Phantom mass felt at the tip (order of magnitude), kg: enters the hand's stability bound.
+DEVICE_MASS_KG = 0.1
 
 
 def as_slice(indices: list[int]) -> slice | np.ndarray:

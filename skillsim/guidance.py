@@ -38,14 +38,16 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from skillsim import mentors, metrics
-from skillsim.config import ConfigError, GuidanceConfig, replace
+from skillsim.config import ConfigError, replace
 from skillsim.policy import (
     GUIDANCE,
     ForceCommand,
+    GuidanceConfig,
     GuidancePolicy,
     GuidanceStatus,
     ImpedanceCommand,
@@ -53,10 +55,15 @@ from skillsim.policy import (
     ServoCommand,
 )
 from skillsim.scenario import PATH_POINTS
-from skillsim.session import Session
-from skillsim.skillnet.checkpoint import DEFAULT_WEIGHTS, load_checkpoint
+from skillsim.skillnet.checkpoint import load_checkpoint
 from skillsim.skillnet.model import SkillNet
-from skillsim.transfer import TransferConfig, make_transfer
+from skillsim.transfer import (
+    TransferConfig,
+    make_transfer,
+)
+
+if TYPE_CHECKING:
+    from skillsim.session import Session
 
 
 def extrapolate(enhanced: np.ndarray) -> np.ndarray:
@@ -78,8 +85,7 @@ def predict(enhanced: np.ndarray, config: GuidanceConfig) -> np.ndarray:
 
 def load_skillnet(path: str | Path | None = None) -> SkillNet:
     """The SkillNet checkpoint at ``path`` (default: the shipped weights), in eval mode."""
-    model, _ = load_checkpoint(DEFAULT_WEIGHTS if path is None else path)
-    return model
+    return load_checkpoint(path)[0]
 
 
 class _TransferPolicy(GuidancePolicy):

@@ -13,16 +13,79 @@ import inspect
 import os
 import sysconfig
 import traceback
+import typing
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from skillsim.config import ConfigError, GuidanceConfig, SkillsimError
+from skillsim.config import ConfigError, SkillsimError, bounded, check_bounds, require
+from skillsim.transfer import PaperTransferConfig, SkillTransferConfig
 
 if TYPE_CHECKING:
     from skillsim.session import Session
+
+
+#: stiffness limit of the guidance spring, N/m (the Phantom's ~3.5 N/mm)
+MAX_GUIDANCE_STIFFNESS = 3500.0
+#: damping limit of the guidance, N s/m
+MAX_GUIDANCE_DAMPING = 100.0
+
+
+@dataclasses.dataclass(frozen=True)
+class GuidanceConfig:
+    """Parameters of the guidance policies (``skillsim.guidance``).
+
+    ``stiffness_n_m``: K = diag(kx, ky, kz) of the ``paper`` policy's spring (Eq. 7) and of
+    the ``fixture``, N/m.
+    ``skill_stiffness_n_m``: the ``skill`` policy's spring toward C, N/m (default none: in
+    the tremor band a spring lowers the impedance the tremor meets; see
+    ``skillsim.guidance``).
+    ``damping_ns_m``: damping of the ``skill`` policy relative to the voluntary velocity
+    (the encoder velocity low-passed at ``voluntary_cutoff_hz``), of the ``damping``
+    (viscous field) policy and of the ``canceller`` (on the tremor-band velocity), N s/m.
+    ``predictor``: Ĉ[t+1] = 2 C[t] - C[t-1] ("extrapolate", Eq. 6) or the median of the last
+    ``median_k`` points of C ("median").
+    ``mentor``: a name from ``skillsim.mentors`` or the path of a CSV/NPY window.
+    ``weights``: the SkillNet checkpoint the policies use ("" = the shipped weights).
+    ``update_every``: samples between two transfers of the ``skill`` policy (the reference is
+    carried forward in between); the ``paper`` policy transfers on every sample.
+    ``min_history_s``: the ``skill`` policy starts once this much motion is recorded (shorter
+    windows are the motion so far, mirrored); ``paper`` waits for a full 20 s window.
+    ``energy_tank_j``: capacity of the ``skill`` policy's energy tank, J.
+    ``voluntary_cutoff_hz``: the ``skill`` policy's voluntary-velocity low-pass, Hz.
+    ``canceller_band_hz``: the tremor band the ``canceller`` estimates and opposes, Hz.
+    ``fixture_damping_ns_m``: damping of the ``fixture`` spring, N s/m.
+    ``random_force_n``: per-axis amplitude of the ``random`` policy's force, N.
+    """
+
+    stiffness_n_m: tuple[float, float, float] = bounded(
+        (100.0, 100.0, 100.0), 0.0, MAX_GUIDANCE_STIFFNESS, "N/m"
+    )
+    skill_stiffness_n_m: tuple[float, float, float] = bounded(
+        (0.0, 0.0, 0.0), 0.0, MAX_GUIDANCE_STIFFNESS, "N/m"
+    )
+    damping_ns_m: float = bounded(40.0, 0.0, MAX_GUIDANCE_DAMPING, "N s/m")
+    predictor: typing.Literal["extrapolate", "median"] = "extrapolate"
+    median_k: int = bounded(5, 1, 60, "samples")
+    mentor: str = "squiggly-expert"
+    weights: str = ""
+    update_every: int = bounded(15, 1, 300, "samples")
+    min_history_s: float = bounded(2.0, 0.1, 20.0, "s")
+    energy_tank_j: float = bounded(0.02, 0.0, 1.0, "J")
+    #: below the tremor band
+    voluntary_cutoff_hz: float = bounded(8.0, 0.5, 8.0, "Hz")
+    canceller_band_hz: tuple[float, float] = bounded((6.0, 12.0), 0.5, 14.0, "Hz")
+    fixture_damping_ns_m: float = bounded(2.0, 0.0, MAX_GUIDANCE_DAMPING, "N s/m")
+    random_force_n: float = bounded(1.0, 0.0, 8.5, "N")
+    paper: PaperTransferConfig = dataclasses.field(default_factory=PaperTransferConfig)
+    skill: SkillTransferConfig = dataclasses.field(default_factory=SkillTransferConfig)
+
+    def __post_init__(self) -> None:
+        check_bounds(self)
+        low, high = self.canceller_band_hz
+        require(low < high, "canceller_band_hz", "a band [low, high] with low < high", (low, high))
 
 
 @dataclasses.dataclass(frozen=True)

@@ -28,13 +28,19 @@ from typing import Any
 import numpy as np
 
 from skillsim import cohort, compare, mentors, plots, scenario, trainee
-from skillsim.config import GuidanceConfig, PaperTransferConfig, SkillTransferConfig
 from skillsim.jobs import map_jobs
 from skillsim.outputs import to_json, writing
+from skillsim.policy import GuidanceConfig
 from skillsim.scenario import PATH_OUTLINE_POINTS
 from skillsim.skillnet.data import sliding_windows
 from skillsim.skillnet.model import SkillNetConfig, expert_probability
-from skillsim.transfer import Transfer, evaluate, make_transfer
+from skillsim.transfer import (
+    PaperTransferConfig,
+    SkillTransferConfig,
+    Transfer,
+    evaluate,
+    make_transfer,
+)
 
 #: samples of a SkillNet window (20 s)
 WINDOW = SkillNetConfig.window

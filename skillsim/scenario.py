@@ -21,15 +21,9 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 
 from skillsim import kinematics
-from skillsim.config import (
-    ConfigError,
-    HandProfile,
-    build,
-    check_keys,
-    load_toml,
-    require,
-)
+from skillsim.config import ConfigError, build, check_keys, load_toml, require
 from skillsim.resources import scenarios_dir
+from skillsim.trainee import HandProfile
 
 #: bounds that keep a path drawable by a hand on the Phantom
 MIN_SIZE_M, MAX_SIZE_M = 0.001, 0.4

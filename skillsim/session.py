@@ -24,19 +24,20 @@ import mujoco
 import numpy as np
 
 from skillsim import trainee
-from skillsim.config import (
+from skillsim.config import SkillsimError, require, to_dict
+from skillsim.device import (
+    ORIGIN_SITE,
+    TIP_SITE,
+    Device,
     DeviceConfig,
-    GuidanceConfig,
-    HandProfile,
     SimConfig,
-    SkillsimError,
-    require,
-    to_dict,
+    as_slice,
+    load_spec,
 )
-from skillsim.device import ORIGIN_SITE, TIP_SITE, Device, as_slice, load_spec
 from skillsim.policy import (
     GUIDANCE,
     ForceCommand,
+    GuidanceConfig,
     GuidancePolicy,
     ImpedanceCommand,
     Observation,
@@ -48,6 +49,7 @@ from skillsim.policy import (
 from skillsim.scenario import Scenario, check_duration
 from skillsim.scenario import load as load_scenario
 from skillsim.trace import Trace
+from skillsim.trainee import HandProfile
 
 #: a joint faster than this (rad/s) means the loop has gone unstable
 MAX_JOINT_SPEED = 100.0

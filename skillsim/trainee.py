@@ -24,11 +24,119 @@ the mechanical impedance Z(w) = K - w^2 M + j w B of hand plus device.
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import mujoco
 import numpy as np
 
-from skillsim.config import ConfigError, HandProfile, SimConfig, replace
+from skillsim.config import ConfigError, bounded, check_bounds, replace, require
+from skillsim.device import DEVICE_MASS_KG, SimConfig
+
+#: Physiological ranges of the hand's impedance (design.md §3: M ~ 0.55 kg, B ~ 6.5 N s/m,
+#: K ~ 135 N/m rising with grip) and of the correction time constant.
+HAND_RANGES: dict[str, tuple[float, float]] = {
+    "mass_kg": (0.05, 5.0),
+    "damping_ns_m": (0.5, 100.0),
+    "stiffness_n_m": (10.0, 2000.0),
+    "correction_time_s": (0.05, 5.0),
+}
+
+
+#: the largest RMS displacement amplitude of any component of the hand's motion, m
+MAX_AMPLITUDE_M = 0.01
+
+
+@dataclasses.dataclass(frozen=True)
+class HandProfile:
+    """Synthetic trainee hand (design.md §3). Defaults: a healthy dominant (right) hand.
+
+    The hand is an endpoint impedance (``mass_kg``, ``damping_ns_m``, ``stiffness_n_m``) that
+    pulls the stylus toward the intended point. Displacement amplitudes are RMS of the 3-D
+    displacement the involuntary force would cause on the free (unguided) stylus, in m.
+
+    Validation keeps the trainee's own feedback loop stable: a damping ratio of at least 0.15
+    and ``correction_time_s >= min_correction_time_s``. Jitter above 15 Hz is real motion of
+    the stylus and the 30 Hz encoder samples alias it (e.g. 20 Hz reads as 10 Hz); at the
+    default amplitudes it changes the measured tremor energy by about 1-2 %.
+    """
+
+    mass_kg: float = bounded(0.55, *HAND_RANGES["mass_kg"], "kg")
+    damping_ns_m: float = bounded(6.5, *HAND_RANGES["damping_ns_m"], "N s/m")
+    stiffness_n_m: float = bounded(135.0, *HAND_RANGES["stiffness_n_m"], "N/m")
+    #: visuomotor feedback delay
+    delay_s: float = bounded(0.15, 0.0, 0.5, "s")
+    #: time constant of the visual error correction
+    correction_time_s: float = bounded(0.45, *HAND_RANGES["correction_time_s"], "s")
+    #: accuracy of the internal model of the limb (1 = perfect)
+    feedforward_gain: float = bounded(0.9, 0.0, 1.5)
+    #: physiological tremor, RMS at the tip
+    tremor_amp_m: float = bounded(1.0e-4, 0.0, MAX_AMPLITUDE_M, "m")
+    #: centre frequency of the tremor band
+    tremor_hz: float = 10.0
+    #: width of the tremor band (default 8-12 Hz)
+    tremor_bandwidth_hz: float = 4.0
+    #: slow (0.05-0.3 Hz) variation of the tremor envelope, RMS (a fraction)
+    tremor_modulation: float = bounded(0.3, 0.0, 1.0)
+    #: high-frequency jitter, RMS at the tip
+    noise_amp_m: float = bounded(1.0e-5, 0.0, MAX_AMPLITUDE_M, "m")
+    #: lower and upper edges of the jitter band
+    noise_low_hz: float = 13.0
+    noise_high_hz: float = 45.0
+    #: slow drift of the intended point, RMS
+    wander_amp_m: float = bounded(4.0e-4, 0.0, MAX_AMPLITUDE_M, "m")
+    #: upper edge of the drift band (from 0.05 Hz)
+    wander_high_hz: float = bounded(0.5, 0.05, 2.0, "Hz", above=True)
+    #: irregular submovements (1-4 Hz) of the intended point, RMS
+    jerk_amp_m: float = bounded(3.0e-4, 0.0, MAX_AMPLITUDE_M, "m")
+
+    def __post_init__(self) -> None:
+        check_bounds(self)
+        critical = 2 * math.sqrt(self.stiffness_n_m * self.mass_kg)
+        require(
+            self.damping_ns_m >= 0.15 * critical - 1e-12,
+            "damping_ns_m",
+            f"a damping ratio of at least 0.15 (arms: 0.2-0.4), i.e. >= {0.15 * critical:.3g} "
+            "N s/m for this mass and stiffness",
+            self.damping_ns_m,
+        )
+        require(
+            self.correction_time_s >= self.min_correction_time_s - 1e-12,
+            "correction_time_s",
+            f"at least 1.5 delay_s + 2 (mass_kg + {DEVICE_MASS_KG}) / damping_ns_m = "
+            f"{self.min_correction_time_s:.3g} s (else the delayed visual correction oscillates)",
+            self.correction_time_s,
+        )
+        require(
+            0 < self.tremor_bandwidth_hz < 2 * self.tremor_hz,
+            "tremor_bandwidth_hz",
+            "0 < bandwidth < 2 * tremor_hz",
+            self.tremor_bandwidth_hz,
+        )
+        require(
+            self.tremor_hz + self.tremor_bandwidth_hz / 2 < 100,
+            "tremor_hz",
+            "a band below 100 Hz",
+            self.tremor_hz,
+        )
+        require(
+            0 < self.noise_low_hz < self.noise_high_hz <= 200,
+            "noise_high_hz",
+            "0 < noise_low_hz < noise_high_hz <= 200 Hz",
+            self.noise_high_hz,
+        )
+
+    @property
+    def min_correction_time_s(self) -> float:
+        """Shortest stable correction time, s: the integral correction must be slower than the
+        visual delay (phase margin > 45 deg) plus the decay time 2 M / B of the hand's own
+        resonance (M including ~0.1 kg of device mass at the tip)."""
+        return 1.5 * self.delay_s + 2.0 * (self.mass_kg + DEVICE_MASS_KG) / self.damping_ns_m
+
+    @property
+    def tremor_band_hz(self) -> tuple[float, float]:
+        """(low, high) edges of the tremor band, Hz."""
+        half = self.tremor_bandwidth_hz / 2
+        return (self.tremor_hz - half, self.tremor_hz + half)
 
 
 def non_dominant(dominant: HandProfile) -> HandProfile:

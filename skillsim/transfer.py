@@ -40,16 +40,62 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import typing
 
 import numpy as np
 import torch
 
 from skillsim import metrics
-from skillsim.config import ConfigError, PaperTransferConfig, SkillsimError, SkillTransferConfig
-from skillsim.scenario import Scenario
-from skillsim.session import SessionConfig, trial_config
+from skillsim.config import SkillsimError, bounded, check_bounds
 from skillsim.skillnet.data import DataError, check_positions
 from skillsim.skillnet.model import EXPERT, SkillNet
+
+
+@dataclasses.dataclass(frozen=True)
+class PaperTransferConfig:
+    """The paper's skill transfer (Sec. II-B, Eq. 1-5), implemented literally.
+
+    C starts at N; ``iterations`` gradient steps C <- C - ``step`` dL/dC on
+    L = ``alpha`` L_intention + ``beta`` L_skill. The step acts on C in metres: the change per
+    step scales with 1/unit^2, so the paper's lambda = 0.1 is only meaningful with its units
+    (unknown; design.md §2). ``intention``: "trajectory" = ||C - N||, "latent" = ||f_C - f_N||.
+    """
+
+    alpha: float = bounded(1e-3, 0.0, 1e6)
+    beta: float = bounded(1e-3, 0.0, 1e6)
+    step: float = bounded(0.1, 0.0, 1e6)
+    iterations: int = bounded(1, 1, 1000)
+    intention: typing.Literal["trajectory", "latent"] = "trajectory"
+
+    def __post_init__(self) -> None:
+        check_bounds(self)
+
+
+@dataclasses.dataclass(frozen=True)
+class SkillTransferConfig:
+    """The product's skill transfer (``skillsim.transfer``): the minimum-jerk window within a
+    growing per-sample deviation bound, judged by SkillNet, toward the mentor's level.
+
+    ``max_deviation_m``: hard bound on |C[t] - N[t]| at every sample, never exceeded.
+    ``start_deviation_m``, ``bound_growth``: the first bound tried and the factor between two.
+    ``steps_per_bound``: projected gradient steps at each bound before SkillNet judges C.
+    ``target_gain_pct``: the expert-probability gain (percentage points) that, with tremor and
+    noise energy at or below both N's and the mentor's, stops the descent.
+    ``skill_weight``: weight of the Gram skill loss relative to the smoothness prior.
+    ``max_iterations``: cap on the gradient steps.
+    """
+
+    max_deviation_m: float = bounded(1e-3, 0.0, 0.01, "m", above=True)
+    start_deviation_m: float = bounded(5e-5, 0.0, 0.01, "m", above=True)
+    bound_growth: float = bounded(1.25, 1.01, 10.0)
+    steps_per_bound: int = bounded(10, 1, 1000)
+    target_gain_pct: float = bounded(20.0, 0.0, 100.0, "percentage points")
+    skill_weight: float = bounded(0.0, 0.0, 1e3)
+    max_iterations: int = bounded(300, 1, 10000)
+
+    def __post_init__(self) -> None:
+        check_bounds(self)
+
 
 TransferConfig = PaperTransferConfig | SkillTransferConfig
 
@@ -339,18 +385,3 @@ def evaluate(transfer: Transfer, trainee: np.ndarray) -> dict[str, object]:
         "enhanced": result.enhanced,
         "lowpassed": lowpassed,
     }
-
-
-def trainee_config(
-    task: Scenario, hand: str, seed: int, start_s: float, window: int, rate_hz: float
-) -> SessionConfig:
-    """The unguided trial of hand profile ``hand`` on ``task`` that ends with the ``window``
-    samples from ``start_s`` (the trainee window N of ``skillsim transfer``); the window must
-    end within the scenario."""
-    config = trial_config(task, hand, seed=seed, duration_s=max(1.0, start_s + window / rate_hz))
-    if config.n_samples > task.timing.duration_s / config.sim.sample_dt + 1e-9:
-        raise ConfigError(
-            f"--start {start_s:g}: the window must end within the scenario's "
-            f"{task.timing.duration_s:g} s"
-        )
-    return config

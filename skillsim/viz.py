@@ -32,8 +32,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from skillsim.config import DeviceConfig
-from skillsim.device import Device
+from skillsim.device import Device, DeviceConfig
 from skillsim.outputs import write_bytes
 from skillsim.resources import scene_path
 from skillsim.scenario import PATH_OUTLINE_POINTS

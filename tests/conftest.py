@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from skillsim.config import DeviceConfig
+from skillsim.device import DeviceConfig
 from skillsim.session import SessionConfig, trial_config
 from skillsim.skillnet.model import SkillNetConfig
 

@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 
 from skillsim import cohort
-from skillsim.config import HandProfile
+from skillsim.trainee import HandProfile
 
 SMALL = cohort.CohortConfig(subjects_per_class=2, tasks=("circle",), trial_s=21.0, split="unit")
 

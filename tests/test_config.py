@@ -7,17 +7,11 @@ import math
 
 import pytest
 
-from skillsim.config import (
-    ConfigError,
-    DeviceConfig,
-    GuidanceConfig,
-    HandProfile,
-    PaperTransferConfig,
-    SimConfig,
-    SkillTransferConfig,
-    build,
-    replace,
-)
+from skillsim.config import ConfigError, build, replace
+from skillsim.device import DeviceConfig, SimConfig
+from skillsim.policy import GuidanceConfig
+from skillsim.trainee import HandProfile
+from skillsim.transfer import PaperTransferConfig, SkillTransferConfig
 
 
 def test_default_time_base_is_33_physics_steps_per_sample():

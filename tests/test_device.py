@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from skillsim import kinematics
-from skillsim.config import ConfigError, DeviceConfig, SimConfig, SkillsimError
-from skillsim.device import Device
+from skillsim.config import ConfigError, SkillsimError
+from skillsim.device import Device, DeviceConfig, SimConfig
 from skillsim.resources import model_path
 from tests.conftest import MAX_FORCE_N, random_valid_angles
 

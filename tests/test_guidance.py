@@ -7,9 +7,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from skillsim.config import MAX_GUIDANCE_DAMPING, MAX_GUIDANCE_STIFFNESS, GuidanceConfig
 from skillsim.guidance import SkillGuidance, extrapolate, load_skillnet, median_of_last
-from skillsim.policy import GUIDANCE
+from skillsim.policy import GUIDANCE, MAX_GUIDANCE_DAMPING, MAX_GUIDANCE_STIFFNESS, GuidanceConfig
 from skillsim.session import Session, SimulationDiverged
 from skillsim.trace import summary
 from tests.conftest import MAX_FORCE_N, session_config

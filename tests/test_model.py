@@ -7,8 +7,16 @@ import numpy as np
 import pytest
 
 from skillsim import kinematics
-from skillsim.config import DeviceConfig, SimConfig
-from skillsim.device import JOINTS, MOTORS, ORIGIN_SITE, TIP_SITE, Device, load_spec
+from skillsim.device import (
+    JOINTS,
+    MOTORS,
+    ORIGIN_SITE,
+    TIP_SITE,
+    Device,
+    DeviceConfig,
+    SimConfig,
+    load_spec,
+)
 from skillsim.resources import model_path
 from tests.conftest import random_valid_angles
 
@@ -125,8 +133,7 @@ def test_torque_limits_allow_exactly_the_peak_force_everywhere(model):
 
 def test_spec_loads_and_compiles_with_the_hand_added():
     spec = load_spec()
-    from skillsim.config import HandProfile
-    from skillsim.trainee import HAND_ACTUATORS, attach_hand
+    from skillsim.trainee import HAND_ACTUATORS, HandProfile, attach_hand
 
     attach_hand(spec, HandProfile(), TIP_SITE, ORIGIN_SITE)
     compiled = spec.compile()

@@ -8,9 +8,9 @@ import csv
 import numpy as np
 import pytest
 
-from skillsim.config import ConfigError, GuidanceConfig
+from skillsim.config import ConfigError
 from skillsim.guidance import bandpass_coefficients
-from skillsim.policy import GUIDANCE, ForceCommand, GuidancePolicy, policy_factory
+from skillsim.policy import GUIDANCE, ForceCommand, GuidanceConfig, GuidancePolicy, policy_factory
 from skillsim.session import PolicyFailed, Session
 from skillsim.trace import summary
 from tests.conftest import MAX_FORCE_N, run_cli, session_config, strict_json

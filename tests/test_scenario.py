@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from skillsim import kinematics, metrics, scenario
-from skillsim.config import ConfigError, HandProfile
+from skillsim.config import ConfigError
 from skillsim.scenario import PATH_POINTS
+from skillsim.trainee import HandProfile
 
 BUILTINS = scenario.builtin_names()
 

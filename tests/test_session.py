@@ -8,11 +8,10 @@ import numpy as np
 import pytest
 
 from skillsim import kinematics
-from skillsim.config import HandProfile
 from skillsim.policy import ForceCommand, GuidancePolicy, ImpedanceCommand
 from skillsim.session import Session, SimulationDiverged
 from skillsim.trace import summary
-from skillsim.trainee import PROFILES
+from skillsim.trainee import PROFILES, HandProfile
 from tests.conftest import MAX_FORCE_N, session_config
 
 TRACE_ARRAYS = (

@@ -8,7 +8,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from skillsim import mentors, metrics
-from skillsim.config import PaperTransferConfig, SkillTransferConfig
 from skillsim.guidance import load_skillnet
 from skillsim.skillnet.data import DataError
 from skillsim.transfer import (
@@ -17,7 +16,9 @@ from skillsim.transfer import (
     STOP_ITERATIONS,
     STOP_TARGET,
     PaperTransfer,
+    PaperTransferConfig,
     SkillTransfer,
+    SkillTransferConfig,
     TransferError,
     deviation_schedule,
     evaluate,

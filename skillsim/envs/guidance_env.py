@@ -17,15 +17,17 @@ import numpy as np
 from gymnasium import spaces
 
 from skillsim import scenario as scenario_mod
-from skillsim.config import (
+from skillsim.config import ConfigError, replace
+from skillsim.device import DeviceConfig
+from skillsim.policy import (
+    GUIDANCE,
     MAX_GUIDANCE_DAMPING,
     MAX_GUIDANCE_STIFFNESS,
-    ConfigError,
-    DeviceConfig,
+    ForceCommand,
     GuidanceConfig,
-    replace,
+    ImpedanceCommand,
+    ServoCommand,
 )
-from skillsim.policy import GUIDANCE, ForceCommand, ImpedanceCommand, ServoCommand
 from skillsim.session import Session, SessionConfig, SimulationDiverged
 from skillsim.skillnet.model import SkillNetConfig
 from skillsim.trace import Trace, summary

@@ -9,9 +9,10 @@ from pathlib import Path
 
 import numpy as np
 
-from skillsim.config import ConfigError, DeviceConfig, GuidanceConfig
+from skillsim.config import ConfigError
+from skillsim.device import DeviceConfig
 from skillsim.envs.guidance_env import impedance_command, observation_vector
-from skillsim.policy import ForceCommand, GuidancePolicy, Observation, ServoCommand
+from skillsim.policy import ForceCommand, GuidanceConfig, GuidancePolicy, Observation, ServoCommand
 from skillsim.session import Session
 
 #: Stable-Baselines3 algorithms tried, in order, to load a model file

@@ -58,13 +58,14 @@ def save_checkpoint(model: SkillNet, path: Path, meta: dict[str, Any]) -> tuple[
     return path, info
 
 
-def load_checkpoint(path: Path) -> tuple[SkillNet, dict[str, Any]]:
-    """Load a checkpoint (``X.safetensors`` with ``X.json`` beside it) in eval mode.
+def load_checkpoint(path: str | Path | None = None) -> tuple[SkillNet, dict[str, Any]]:
+    """Load a checkpoint (``X.safetensors`` with ``X.json`` beside it, or a folder holding
+    ``skillnet.*``; None: the shipped weights) in eval mode.
 
     Raises :class:`CheckpointError` for a missing or corrupt file or a mismatch between the
     JSON's model config and the stored tensors.
     """
-    path = Path(path)
+    path = DEFAULT_WEIGHTS if path is None else Path(path)
     if path.is_dir():  # a `skillsim train --out` folder
         path = path / "skillnet.safetensors"
     weights, info = path.with_suffix(".safetensors"), path.with_suffix(".json")

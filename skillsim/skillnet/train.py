@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Sequence
+from contextlib import AbstractContextManager
 from typing import Any
 
 import numpy as np
@@ -286,6 +287,30 @@ class TrainingRun:
             "history": dataclasses.asdict(self.history),
             "command": command,
         }
+
+
+def fitter(
+    config: TrainConfig,
+    tracker: Callable[[str, str, int], AbstractContextManager[Callable[..., None]]] | None = None,
+) -> Fit:
+    """The :data:`Fit` that trains with ``config``; ``tracker(label, "epochs", epochs)``
+    (optional) gives the ``update(epoch, status)`` that each model's epochs report to."""
+
+    def fit(fit_trials: list[Trial], val_trials: list[Trial], label: str, disjoint_by: str):
+        if tracker is None:
+            return train(fit_trials, val_trials, config=config, disjoint_by=disjoint_by)
+        with tracker(f"training {label}", "epochs", config.epochs) as update:
+            return train(
+                fit_trials,
+                val_trials,
+                config=config,
+                progress=lambda epoch, _, f: update(
+                    epoch, f"val loss {f['val_loss']:.3f} acc {f['val_accuracy']:.3f}"
+                ),
+                disjoint_by=disjoint_by,
+            )
+
+    return fit
 
 
 def train_held_out(

@@ -32,6 +32,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import math
 import os
 import zipfile
 from collections.abc import Callable
@@ -42,7 +43,7 @@ from typing import Literal
 import numpy as np
 
 from skillsim import scenario
-from skillsim.config import require, to_dict
+from skillsim.config import bounded, check_bounds, require, to_dict
 from skillsim.jobs import map_jobs
 from skillsim.outputs import atomic
 from skillsim.resources import model_path, scenarios_dir
@@ -97,21 +98,20 @@ def sample_profile(kind: str, rng: np.random.Generator) -> HandProfile:
 class CohortConfig:
     """A set of synthetic subjects. Different ``split`` names give disjoint seed streams."""
 
-    subjects_per_class: int = 150
+    subjects_per_class: int = bounded(150, 1, math.inf)
     classes: tuple[str, ...] = ("expert", "novice")
     tasks: tuple[str, ...] = TRAINING_TASKS
-    trial_s: float = 30.0
-    trials_per_task: int = 1
+    #: at least one 20 s window
+    trial_s: float = bounded(30.0, 20.0, scenario.MAX_DURATION_S, "s")
+    trials_per_task: int = bounded(1, 1, math.inf)
     seed: int = 0
     split: str = "train"
     hand: Literal["dominant", "non_dominant"] = "dominant"
 
     def __post_init__(self) -> None:
         kinds = ("expert", "novice", "population")
+        check_bounds(self)
         require(set(self.classes) <= set(kinds), "classes", f"a subset of {kinds}", self.classes)
-        require(self.subjects_per_class >= 1, "subjects_per_class", ">= 1", self.subjects_per_class)
-        require(self.trials_per_task >= 1, "trials_per_task", ">= 1", self.trials_per_task)
-        require(self.trial_s >= 20.0, "trial_s", "at least one 20 s window", self.trial_s)
         unknown = sorted(set(self.tasks) - set(scenario.builtin_names()))
         require(not unknown, "tasks", "built-in scenario names", unknown)
 

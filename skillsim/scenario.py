@@ -21,7 +21,15 @@ from typing import Any, ClassVar, Literal
 import numpy as np
 
 from skillsim import kinematics
-from skillsim.config import ConfigError, build, check_keys, load_toml, require
+from skillsim.config import (
+    ConfigError,
+    bounded,
+    build,
+    check_bounds,
+    check_keys,
+    load_toml,
+    require,
+)
 from skillsim.resources import scenarios_dir
 from skillsim.trainee import HandProfile
 
@@ -37,16 +45,6 @@ PATH_POINTS = 4000
 PATH_OUTLINE_POINTS = 2000
 
 
-def require_length(key: str, value: float) -> None:
-    """A path size must lie between 1 mm and 0.4 m."""
-    require(
-        MIN_SIZE_M <= value <= MAX_SIZE_M,
-        key,
-        f"a length between {MIN_SIZE_M:g} and {MAX_SIZE_M:g} m",
-        value,
-    )
-
-
 # ---------------------------------------------------------------------------------------------
 # Path kinds: each maps u in [0, 1] to points (M, 3) in the path's local frame (m), centred.
 
@@ -56,18 +54,12 @@ class Squiggly:
     """The paper's squiggly line: an irregular wave along local x (open)."""
 
     closed: ClassVar[bool] = False
-    length: float = 0.16  # m
-    amplitude: float = 0.018  # m
-    waves: float = 3.5
+    length: float = bounded(0.16, MIN_SIZE_M, MAX_SIZE_M, "m")
+    amplitude: float = bounded(0.018, 0.0, MAX_SIZE_M, "m")
+    waves: float = bounded(3.5, 0.0, MAX_REPEATS, above=True)
 
     def __post_init__(self) -> None:
-        require_length("length", self.length)
-        require(
-            0 <= self.amplitude <= 0.4, "amplitude", "a length between 0 and 0.4 m", self.amplitude
-        )
-        require(
-            0 < self.waves <= MAX_REPEATS, "waves", f"a number in (0, {MAX_REPEATS}]", self.waves
-        )
+        check_bounds(self)
 
     def points(self, u: np.ndarray) -> np.ndarray:
         phase = 2 * np.pi * self.waves * u
@@ -81,10 +73,10 @@ class Circle:
     """A circle in the local x-y plane (closed)."""
 
     closed: ClassVar[bool] = True
-    radius: float = 0.04  # m
+    radius: float = bounded(0.04, MIN_SIZE_M, MAX_SIZE_M, "m")
 
     def __post_init__(self) -> None:
-        require_length("radius", self.radius)
+        check_bounds(self)
 
     def points(self, u: np.ndarray) -> np.ndarray:
         a = 2 * np.pi * u
@@ -96,12 +88,11 @@ class Figure8:
     """A lemniscate of Gerono in the local x-y plane (closed)."""
 
     closed: ClassVar[bool] = True
-    width: float = 0.12  # m
-    height: float = 0.06  # m
+    width: float = bounded(0.12, MIN_SIZE_M, MAX_SIZE_M, "m")
+    height: float = bounded(0.06, MIN_SIZE_M, MAX_SIZE_M, "m")
 
     def __post_init__(self) -> None:
-        require_length("width", self.width)
-        require_length("height", self.height)
+        check_bounds(self)
 
     def points(self, u: np.ndarray) -> np.ndarray:
         a = 2 * np.pi * u
@@ -115,19 +106,12 @@ class Suturing:
     """Suturing-like loops: the needle circles the wound line (local x) while advancing (open)."""
 
     closed: ClassVar[bool] = False
-    length: float = 0.10  # m, along the wound
-    radius: float = 0.015  # m, of each stitch loop
-    loops: int = 5
+    length: float = bounded(0.10, MIN_SIZE_M, MAX_SIZE_M, "m")  # along the wound
+    radius: float = bounded(0.015, MIN_SIZE_M, MAX_SIZE_M, "m")  # of each stitch loop
+    loops: int = bounded(5, 1, MAX_REPEATS)
 
     def __post_init__(self) -> None:
-        require_length("length", self.length)
-        require_length("radius", self.radius)
-        require(
-            1 <= self.loops <= MAX_REPEATS,
-            "loops",
-            f"an integer from 1 to {MAX_REPEATS}",
-            self.loops,
-        )
+        check_bounds(self)
 
     def points(self, u: np.ndarray) -> np.ndarray:
         a = 2 * np.pi * self.loops * u
@@ -146,16 +130,12 @@ class NeedlePassing:
     """Needle-passing arcs: successive curtate-cycloid arcs dipping through rings (open)."""
 
     closed: ClassVar[bool] = False
-    length: float = 0.14  # m
-    depth: float = 0.025  # m, how far each arc dips
-    arcs: int = 4
+    length: float = bounded(0.14, MIN_SIZE_M, MAX_SIZE_M, "m")
+    depth: float = bounded(0.025, MIN_SIZE_M, MAX_SIZE_M, "m")  # how far each arc dips
+    arcs: int = bounded(4, 1, MAX_REPEATS)
 
     def __post_init__(self) -> None:
-        require_length("length", self.length)
-        require_length("depth", self.depth)
-        require(
-            1 <= self.arcs <= MAX_REPEATS, "arcs", f"an integer from 1 to {MAX_REPEATS}", self.arcs
-        )
+        check_bounds(self)
 
     def points(self, u: np.ndarray) -> np.ndarray:
         a = 2 * np.pi * self.arcs * u
@@ -211,14 +191,12 @@ class Timing:
     """How the target moves: trial length, number of laps, start ramp for closed paths."""
 
     duration_s: float = 60.0
-    laps: int = 3
+    laps: int = bounded(3, 1, MAX_REPEATS)
     ramp_s: float = 1.5
 
     def __post_init__(self) -> None:
         check_duration(self.duration_s)
-        require(
-            1 <= self.laps <= MAX_REPEATS, "laps", f"an integer from 1 to {MAX_REPEATS}", self.laps
-        )
+        check_bounds(self)
         require(
             0 <= self.ramp_s <= self.duration_s / self.laps,
             "ramp_s",

@@ -7,9 +7,12 @@ import math
 
 import pytest
 
+from skillsim.cohort import CohortConfig
 from skillsim.config import ConfigError, build, replace
 from skillsim.device import DeviceConfig, SimConfig
 from skillsim.policy import GuidanceConfig
+from skillsim.scenario import PATH_KINDS, Timing
+from skillsim.skillnet.model import SkillNetConfig
 from skillsim.trainee import HandProfile
 from skillsim.transfer import PaperTransferConfig, SkillTransferConfig
 
@@ -61,13 +64,19 @@ BOUNDED = [
         PaperTransferConfig,
         SkillTransferConfig,
         GuidanceConfig,
+        *PATH_KINDS.values(),
+        Timing,
+        CohortConfig,
+        SkillNetConfig,
     )
     for f in dataclasses.fields(cls)
     if "bounds" in f.metadata
 ]
 
 
-@pytest.mark.parametrize(("cls", "field"), BOUNDED, ids=[f.name for _, f in BOUNDED])
+@pytest.mark.parametrize(
+    ("cls", "field"), BOUNDED, ids=[f"{cls.__name__}.{f.name}" for cls, f in BOUNDED]
+)
 def test_every_declared_range_is_checked_with_the_field_and_its_unit(cls, field):
     low, high, above = field.metadata["bounds"]
     default = getattr(cls(), field.name)

@@ -69,10 +69,18 @@ def test_paper_method_is_one_literal_gradient_step(model, mentor, left_window):
     assert metrics.deviation(result.enhanced, left_window)[0] > 1e-2
 
 
-def test_paper_latent_intention_runs(model, mentor, left_window):
-    config = PaperTransferConfig(intention="latent", iterations=2, step=1e-5)
-    result = make_transfer(model, mentor, config)(left_window)
-    assert result.iterations == 2 and np.isfinite(result.enhanced).all()
+def test_paper_latent_intention_acts_from_the_second_step(model, mentor, left_window):
+    """Both intention terms are zero with a zero gradient at C = N, so the first step is the
+    same; from the second on, the latent form pulls f_C (not C) back toward f_N."""
+
+    def enhanced(intention: str, iterations: int) -> np.ndarray:
+        config = PaperTransferConfig(intention=intention, iterations=iterations, step=1e-5)
+        result = make_transfer(model, mentor, config)(left_window)
+        assert result.iterations == iterations
+        return result.enhanced
+
+    np.testing.assert_array_equal(enhanced("latent", 1), enhanced("trajectory", 1))
+    assert np.abs(enhanced("latent", 2) - enhanced("trajectory", 2)).max() > 1e-5
 
 
 def test_skill_method_meets_its_goal_on_a_left_hand_window(model, mentor, left_window):

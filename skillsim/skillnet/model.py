@@ -26,7 +26,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from skillsim.config import require
+from skillsim.config import bounded, check_bounds, require
 
 EXPERT, NOVICE = 0, 1  # class indices of the logits
 
@@ -35,22 +35,23 @@ EXPERT, NOVICE = 0, 1  # class indices of the logits
 class SkillNetConfig:
     """Architecture of SkillNet; saved with every checkpoint."""
 
-    window: int = 600  # samples per window (N)
-    rate_hz: float = 30.0  # sampling rate of the windows
-    channels: int = 3  # x, y, z
-    latent_dim: int = 32  # m, size of the latent feature vector f
-    log_floor_m: float = 1e-9  # added to |X| / N before the log
+    #: samples per window (N)
+    window: int = bounded(600, 8, 20000, "samples")
+    #: sampling rate of the windows
+    rate_hz: float = 30.0
+    #: x, y, z
+    channels: int = 3
+    #: m, size of the latent feature vector f
+    latent_dim: int = bounded(32, 1, 4096)
+    #: added to |X| / N before the log
+    log_floor_m: float = bounded(1e-9, 0.0, 1e-3, "m", above=True)
 
     def __post_init__(self) -> None:
-        require(8 <= self.window <= 20000, "window", "8 to 20000 samples", self.window)
+        check_bounds(self)
         require(
             self.rate_hz == 30.0, "rate_hz", "30 Hz (the rate SkillNet is built for)", self.rate_hz
         )
         require(self.channels == 3, "channels", "3 (x, y, z)", self.channels)
-        require(1 <= self.latent_dim <= 4096, "latent_dim", "1 to 4096", self.latent_dim)
-        require(
-            0 < self.log_floor_m < 1e-3, "log_floor_m", "a small positive length", self.log_floor_m
-        )
 
 
 @dataclasses.dataclass

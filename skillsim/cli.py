@@ -177,8 +177,8 @@ def run(
 @option("--out", type=PATH, default=Path("skillnet-run"), help="Folder for the checkpoint.")
 @seed_option
 @option("--epochs", type=click.IntRange(min=1, max=1000), help="Maximum epochs [default: 40].")
-@option("--subjects", type=click.IntRange(4, 2000), default=150, help="Per class, synthetic.")
-@option("--test-subjects", type=click.IntRange(1, 2000), default=100, help="Held out, per class.")
+@option("--subjects", type=click.IntRange(4, 2000), default=150, help="Per class, for training.")
+@option("--test-subjects", type=click.IntRange(1, 2000), default=100, help="Per class, held out.")
 @workers_option
 @option(
     "--columns",

@@ -28,7 +28,7 @@ from skillsim.policy import GuidanceConfig, policy_factory
 from skillsim.session import Session, SimulationDiverged, trial_config
 from skillsim.skillnet.data import sliding_windows
 from skillsim.skillnet.model import expert_probability
-from skillsim.trace import summary
+from skillsim.trace import Trace, summary
 from skillsim.trainee import PROFILES
 
 #: per-run measures, in the table's order (units in ``LABELS``)
@@ -91,6 +91,20 @@ def _skillnet(weights: str):
     return load_skillnet(weights or None)
 
 
+def measure(trace: Trace, weights: str = "") -> dict[str, Any]:
+    """The run's figures (``trace.summary``) with ``expert_prob``, SkillNet's (``weights``; ""
+    = the shipped ones) mean expert probability over the trace's back-to-back 20 s windows
+    (None if shorter than one)."""
+    figures = summary(trace)
+    figures["expert_prob"] = None
+    model = _skillnet(weights)
+    window = model.config.window
+    if len(trace.time) >= window:
+        windows = sliding_windows(trace.measured, window, window)
+        figures["expert_prob"] = float(expert_probability(model, windows).mean())
+    return figures
+
+
 def trial(
     policy: str,
     guidance: GuidanceConfig,
@@ -116,13 +130,7 @@ def trial(
         trace = Session(config).run()
     except SimulationDiverged as exc:
         trace, diverged = exc.trace, str(exc)
-    figures = summary(trace)
-    figures["expert_prob"] = None
-    model = _skillnet(guidance.weights)
-    window = model.config.window
-    if len(trace.time) >= window:
-        windows = sliding_windows(trace.measured, window, window)
-        figures["expert_prob"] = float(expert_probability(model, windows).mean())
+    figures = measure(trace, guidance.weights)
     return {
         "policy": policy,
         "hand": hand,

@@ -124,13 +124,15 @@ def bounded(default: Any, low: float, high: float, unit: str = "", *, above: boo
 
 
 def check_bounds(obj: Any) -> None:
-    """Check every :func:`bounded` field of the config dataclass ``obj``; the error names the
-    field, its range and unit."""
+    """Check every :func:`bounded` field of the config dataclass ``obj`` that is set (not
+    None); the error names the field, its range and unit."""
     for f in dataclasses.fields(obj):
         if "bounds" not in f.metadata:
             continue
         low, high, above = f.metadata["bounds"]
         value = getattr(obj, f.name)
+        if value is None:  # an optional field left unset
+            continue
         values = value if isinstance(value, tuple) else (value,)
         inside = all((low < v if above else low <= v) and v <= high for v in values)
         unit = f" {f.metadata['unit']}" if f.metadata["unit"] else ""

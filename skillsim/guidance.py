@@ -46,12 +46,14 @@ from skillsim import mentors, metrics
 from skillsim.config import ConfigError, replace
 from skillsim.policy import (
     GUIDANCE,
+    WRAPPERS,
     ForceCommand,
     GuidanceConfig,
     GuidancePolicy,
     GuidanceStatus,
     ImpedanceCommand,
     Observation,
+    PracticeTrial,
     ServoCommand,
 )
 from skillsim.scenario import PATH_POINTS
@@ -272,6 +274,11 @@ class TremorCanceller(GuidancePolicy):
         return -self.config.damping_ns_m * band_velocity
 
 
+def closest_point(path: np.ndarray, position: np.ndarray) -> np.ndarray:
+    """The vertex of ``path`` (M, 3) m closest to ``position`` (3,) m."""
+    return path[np.argmin(np.sum((path - position) ** 2, axis=1))]
+
+
 class VirtualFixture(GuidancePolicy):
     """A guidance virtual fixture: a spring toward the closest point of the known target path
     (K = ``stiffness_n_m``), with a little damping (``fixture_damping_ns_m``). An oracle: it
@@ -290,7 +297,7 @@ class VirtualFixture(GuidancePolicy):
 
     def command(self, observation: Observation) -> ServoCommand:
         position = observation.encoder_history[-1]
-        closest = self.path[np.argmin(np.sum((self.path - position) ** 2, axis=1))]
+        closest = closest_point(self.path, position)
         return ImpedanceCommand(closest, self.stiffness, self.damping)
 
 
@@ -310,6 +317,106 @@ class RandomGuidance(GuidancePolicy):
     def command(self, observation: Observation) -> ServoCommand:
         limit = self.config.random_force_n
         return ForceCommand(self.rng.uniform(-limit, limit, 3))
+
+
+def scaled(command: ServoCommand, gain: float) -> ServoCommand:
+    """``command`` with its forces, stiffness and damping scaled by ``gain``."""
+    if gain == 0.0:
+        return ForceCommand(np.zeros(3))
+    if isinstance(command, ForceCommand):
+        return ForceCommand(gain * command.force)
+    force = None if command.force is None else gain * command.force
+    return ImpedanceCommand(
+        command.reference, gain * command.stiffness, gain * command.damping, force
+    )
+
+
+class ScaledGuidance(GuidancePolicy):
+    """Another policy's output scaled by ``gain`` in [0, 1]: what a training policy changes
+    between trials, and what ``skillsim/Course-v0``'s action sets."""
+
+    def __init__(self, inner: GuidancePolicy, gain: float = 1.0) -> None:
+        self.inner = inner
+        self.gain = gain
+        self.servo_rate = inner.servo_rate
+        self.name = f"scaled:{inner.name}"
+
+    def reset(self, session: Session) -> None:
+        super().reset(session)
+        self.inner.reset(session)
+
+    def command(self, observation: Observation) -> ServoCommand:
+        command = self.inner.command(observation)
+        self.status = self.inner.status
+        return scaled(command, self.gain)
+
+    def servo_force(self, encoder: np.ndarray, velocity: np.ndarray, t: float) -> np.ndarray:
+        return self.gain * self.inner.servo_force(encoder, velocity, t)
+
+
+class FadingGuidance(ScaledGuidance):
+    """``fading:POLICY``: POLICY whose gain falls over the practice trials of a course, on the
+    ``fading_schedule`` (linear: 1 - k / n at trial k of n; exponential:
+    exp(-k / (``fading_time_constant`` n))). Plain ``fading`` fades the ``fixture``. A single
+    run is its first trial (gain 1)."""
+
+    def __init__(self, inner: GuidancePolicy, config: GuidanceConfig) -> None:
+        super().__init__(inner)
+        self.config = config
+        self.name = f"fading:{inner.name}"
+
+    def begin_trial(self, trial: PracticeTrial) -> None:
+        fraction = trial.index / trial.total
+        if self.config.fading_schedule == "linear":
+            self.gain = 1.0 - fraction
+        else:
+            self.gain = math.exp(-fraction / self.config.fading_time_constant)
+
+
+class AssistAsNeeded(ScaledGuidance):
+    """``assist-as-needed:POLICY`` (Emken, Benitez & Reinkensmeyer 2007): POLICY whose gain
+    for the next practice trial follows the last trial's tracking error,
+    gain <- f gain + g max(0, e - d) in [0, 1] (``aan_forgetting``, ``aan_gain_per_mm``,
+    ``aan_deadband_mm``), from 1. Plain ``assist-as-needed`` assists with the ``fixture``."""
+
+    def __init__(self, inner: GuidancePolicy, config: GuidanceConfig) -> None:
+        super().__init__(inner)
+        self.config = config
+        self.name = f"assist-as-needed:{inner.name}"
+
+    def begin_trial(self, trial: PracticeTrial) -> None:
+        if trial.index == 0 or trial.last is None or trial.last["tracking_rmse_mm"] is None:
+            self.gain = 1.0
+            return
+        c = self.config
+        excess = max(0.0, trial.last["tracking_rmse_mm"] - c.aan_deadband_mm)
+        self.gain = min(1.0, max(0.0, c.aan_forgetting * self.gain + c.aan_gain_per_mm * excess))
+
+
+class ErrorAugmentation(GuidancePolicy):
+    """``error-augmentation`` (Patton et al. 2013): a force away from the closest point p of
+    the path, F = (1 - 1/G) K_arm (x - p), so that on an arm of stiffness K_arm the error from
+    the path is G times larger (``augmentation_gain``, default 2; ``arm_stiffness_n_m``); at
+    most ``augmentation_max_force_n``. The net stiffness K_arm / G stays positive, so the hand
+    remains stable."""
+
+    name = "error-augmentation"
+
+    def __init__(self, config: GuidanceConfig) -> None:
+        self.config = config
+        self.stiffness = (1.0 - 1.0 / config.augmentation_gain) * config.arm_stiffness_n_m
+
+    def reset(self, session: Session) -> None:
+        super().reset(session)
+        self.path = session.config.scenario.path_points(PATH_POINTS)
+
+    def command(self, observation: Observation) -> ServoCommand:
+        position = observation.encoder_history[-1]
+        closest = closest_point(self.path, position)
+        force = self.stiffness * (position - closest)
+        size = float(np.linalg.norm(force))
+        limit = self.config.augmentation_max_force_n
+        return ForceCommand(force if size <= limit else force * (limit / size))
 
 
 def guidance_overrides(
@@ -337,5 +444,9 @@ GUIDANCE.update(
         "canceller": TremorCanceller,
         "fixture": VirtualFixture,
         "random": RandomGuidance,
+        "fading": lambda config: FadingGuidance(VirtualFixture(config), config),
+        "assist-as-needed": lambda config: AssistAsNeeded(VirtualFixture(config), config),
+        "error-augmentation": ErrorAugmentation,
     }
 )
+WRAPPERS.update({"fading": FadingGuidance, "assist-as-needed": AssistAsNeeded})

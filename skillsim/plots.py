@@ -1,5 +1,6 @@
-"""Every PNG figure skillsim makes, in one place: `skillsim compare`'s policy comparison and
-`skillsim reproduce`'s figures. matplotlib runs headless (Agg) and is imported only here."""
+"""Every PNG figure skillsim makes, in one place: `skillsim compare`'s policy comparison,
+`skillsim reproduce`'s and `skillsim course`'s figures. matplotlib runs headless (Agg) and is
+imported only here."""
 
 from __future__ import annotations
 
@@ -192,4 +193,66 @@ def trajectory_figure(trajectory: dict[str, Any], path: Path) -> Path:
     panels[0].set_title(f"{trajectory['label']}: 20 s", fontsize=10)
     panels[1].set_title("its middle second", fontsize=10)
     panels[1].legend(fontsize=8)
+    return _save(fig, path)
+
+
+# --- skillsim course -------------------------------------------------------------------------
+
+#: how each phase of a course is drawn in the learning curves
+PHASE_MARKERS = {"pre": "s", "practice": "o", "post": "D", "retention": "^", "transfer": "v"}
+
+
+def learning_curves(
+    rows: list[dict[str, Any]], policies: tuple[str, ...], labels: dict[str, str], path: Path
+) -> Path:
+    """Tracking RMSE and SkillNet's P(expert) over a course's trials, mean ± std over learners,
+    one colour per policy; each test phase has its marker (unguided), practice is guided."""
+    plt = pyplot()
+    colours = plt.get_cmap("tab10")
+    fig, axes = plt.subplots(2, 1, figsize=(8.0, 6.4), sharex=True)
+    for ax, measure in zip(axes, ("tracking_rmse_mm", "expert_prob"), strict=True):
+        for j, policy in enumerate(policies):
+            mine = [r for r in rows if r["policy"] == policy and r[measure] is not None]
+            steps = sorted({r["step"] for r in mine})
+            values = [[r[measure] for r in mine if r["step"] == s] for s in steps]
+            mean = np.array([np.mean(v) for v in values])
+            std = np.array([np.std(v, ddof=1) if len(v) > 1 else 0.0 for v in values])
+            colour = colours(j % 10)
+            ax.plot(steps, mean, color=colour, lw=1.2, label=policy)
+            ax.fill_between(steps, mean - std, mean + std, color=colour, alpha=0.15, lw=0)
+            for phase, marker in PHASE_MARKERS.items():
+                at = [k for k, s in enumerate(steps) if _phase_at(mine, s) == phase]
+                ax.plot(np.array(steps)[at], mean[at], marker, color=colour, ms=4, ls="none")
+        ax.set_ylabel(labels[measure])
+    axes[1].set_xlabel("trial of the course (pre, practice, post, retention, transfer)")
+    for phase, marker in PHASE_MARKERS.items():
+        axes[0].plot([], [], marker, color="grey", ls="none", label=phase)
+    axes[0].legend(fontsize=8, ncol=2, frameon=False)
+    return _save(fig, path)
+
+
+def _phase_at(rows: list[dict[str, Any]], step: int) -> str:
+    return next(r["phase"] for r in rows if r["step"] == step)
+
+
+def retention_bars(policies: dict[str, dict[str, Any]], path: Path) -> Path:
+    """Tracking RMSE of the tests (pre, post, retention, transfer pre-test, transfer) per
+    policy, mean ± std over learners."""
+    plt = pyplot()
+    tests = ("pre", "post", "retention", "pre_transfer", "transfer")
+    colours = plt.get_cmap("viridis")
+    fig, ax = plt.subplots(figsize=(1.4 + 1.3 * len(policies), 3.6))
+    width = 0.8 / len(tests)
+    for j, test in enumerate(tests):
+        pairs = [policies[p][test]["tracking_rmse_mm"] for p in policies]
+        means = [np.nan if m is None else m for m, _ in pairs]
+        stds = [0.0 if s is None else s for _, s in pairs]
+        x = np.arange(len(policies)) + (j - (len(tests) - 1) / 2) * width
+        label = test.replace("_", " ")
+        ax.bar(x, means, width, yerr=stds, capsize=2, color=colours(j / len(tests)), label=label)
+    ax.set_xticks(range(len(policies)), list(policies), rotation=15)
+    ax.set_ylabel("tracking RMSE (mm), unguided")
+    ax.legend(
+        fontsize=8, ncol=len(tests), frameon=False, loc="upper center", bbox_to_anchor=(0.5, -0.18)
+    )
     return _save(fig, path)

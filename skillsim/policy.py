@@ -16,7 +16,7 @@ import traceback
 import typing
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -58,6 +58,19 @@ class GuidanceConfig:
     ``canceller_band_hz``: the tremor band the ``canceller`` estimates and opposes, Hz.
     ``fixture_damping_ns_m``: damping of the ``fixture`` spring, N s/m.
     ``random_force_n``: per-axis amplitude of the ``random`` policy's force, N.
+
+    The training policies (gains change between the practice trials of a course):
+    ``fading_schedule``: how ``fading`` lowers its gain over the practice trials, "linear"
+    (1 - k / n at trial k of n) or "exponential" (exp(-k / (``fading_time_constant`` n))).
+    ``aan_forgetting``, ``aan_gain_per_mm``, ``aan_deadband_mm``: ``assist-as-needed``
+    (Emken, Benitez & Reinkensmeyer 2007): gain_{k+1} = f gain_k + g max(0, e_k - d),
+    clipped to [0, 1], e_k the last trial's tracking RMSE in mm, starting at 1 (values are
+    assumptions: the paper's f and g were not retrieved; d is the ``expert`` profile's
+    unguided tracking error).
+    ``augmentation_gain``: the factor G by which ``error-augmentation`` amplifies the error
+    from the path (Patton et al. 2013: 2), by a force (1 - 1/G) ``arm_stiffness_n_m`` (x - p)
+    away from the closest path point p, at most ``augmentation_max_force_n``.
+    ``arm_stiffness_n_m``: the arm stiffness the device assumes (van Beek et al. 2015).
     """
 
     stiffness_n_m: tuple[float, float, float] = bounded(
@@ -79,6 +92,14 @@ class GuidanceConfig:
     canceller_band_hz: tuple[float, float] = bounded((6.0, 12.0), 0.5, 14.0, "Hz")
     fixture_damping_ns_m: float = bounded(2.0, 0.0, MAX_GUIDANCE_DAMPING, "N s/m")
     random_force_n: float = bounded(1.0, 0.0, 8.5, "N")
+    fading_schedule: typing.Literal["linear", "exponential"] = "linear"
+    fading_time_constant: float = bounded(0.33, 0.01, 10.0, "of the practice trials")
+    aan_forgetting: float = bounded(0.8, 0.0, 1.0)
+    aan_gain_per_mm: float = bounded(1.0, 0.0, 100.0, "1/mm")
+    aan_deadband_mm: float = bounded(0.5, 0.0, 100.0, "mm")
+    augmentation_gain: float = bounded(2.0, 1.0, 5.0)
+    arm_stiffness_n_m: float = bounded(135.0, 10.0, 2000.0, "N/m")
+    augmentation_max_force_n: float = bounded(1.0, 0.0, 8.5, "N")
     paper: PaperTransferConfig = dataclasses.field(default_factory=PaperTransferConfig)
     skill: SkillTransferConfig = dataclasses.field(default_factory=SkillTransferConfig)
 
@@ -135,19 +156,36 @@ class GuidanceStatus:
     deviation_m: float
 
 
+@dataclasses.dataclass(frozen=True)
+class PracticeTrial:
+    """What a course (``skillsim.course``) tells a policy before each practice trial:
+    ``index`` (from 0) of ``total`` practice trials, and ``last``, the learner's figures of the
+    previous practice trial (``skillsim.trace.summary`` keys, mm; None before the first)."""
+
+    index: int
+    total: int
+    last: dict[str, Any] | None = None
+
+
 class GuidancePolicy:
     """Base of every guidance policy. Subclasses override :meth:`command` and, for a law that
     must run at the servo rate (e.g. a tremor canceller on the 1 kHz encoder stream), set
-    ``servo_rate = True`` and override :meth:`servo_force`."""
+    ``servo_rate = True`` and override :meth:`servo_force`. A policy that adapts across the
+    trials of a course overrides :meth:`begin_trial`."""
 
     name = "base"
     servo_rate = False
     #: what the policy did at the last sample (None: no guidance yet); recorded in the trace
     status: GuidanceStatus | None = None
+    #: the scale of the policy's output in this trial, in [0, 1] (what a course records)
+    gain = 1.0
 
     def reset(self, session: Session) -> None:
         """Called once before the first sample."""
         self.status = None
+
+    def begin_trial(self, trial: PracticeTrial) -> None:
+        """Called by a course before each practice trial (a single run never calls it)."""
 
     def command(self, observation: Observation) -> ServoCommand:
         """The servo command until the next sample."""
@@ -163,6 +201,7 @@ class NoGuidance(GuidancePolicy):
     """The device outputs no force: the trainee alone."""
 
     name = "none"
+    gain = 0.0
 
     def __init__(self, config: GuidanceConfig | None = None) -> None:
         self.config = config
@@ -174,6 +213,9 @@ GUIDANCE: dict[str, Callable[[GuidanceConfig], GuidancePolicy]] = {"none": NoGui
 #: file suffix -> loader of a saved policy (``path -> factory``); ``skillsim.envs`` adds
 #: ``.zip`` (a Stable-Baselines3 model trained on ``skillsim/Guidance-v0``)
 POLICY_FILES: dict[str, Callable[[str], Callable[[GuidanceConfig], GuidancePolicy]]] = {}
+#: prefix -> a training policy wrapping another (``fading:damping`` fades the ``damping``
+#: policy); ``skillsim.guidance`` adds its own on import
+WRAPPERS: dict[str, Callable[[GuidancePolicy, GuidanceConfig], GuidancePolicy]] = {}
 
 
 class FunctionPolicy(GuidancePolicy):
@@ -195,19 +237,37 @@ class FunctionPolicy(GuidancePolicy):
 
 
 def is_user_policy(name: str) -> bool:
-    """Whether ``name`` names a user's policy: ``module:attr`` or a saved policy file."""
-    return ":" in name or Path(name).suffix in POLICY_FILES
+    """Whether ``name`` names a user's policy: ``module:attr`` or a saved policy file, alone
+    or wrapped by a training policy (``fading:module:attr``)."""
+    head, colon, inner = name.partition(":")
+    if colon and head in WRAPPERS:
+        return is_user_policy(inner)
+    return bool(colon) or Path(name).suffix in POLICY_FILES
+
+
+def is_policy_name(name: str) -> bool:
+    """Whether ``name`` can name a policy (checked without loading user code): a registered
+    name, a wrapped one, or a user's policy."""
+    head, colon, inner = name.partition(":")
+    if colon and head in WRAPPERS:
+        return is_policy_name(inner)
+    return name in GUIDANCE or is_user_policy(name)
 
 
 def policy_factory(name: str) -> Callable[[GuidanceConfig], GuidancePolicy]:
-    """The factory of the guidance policy ``name``: a registered name (``GUIDANCE``),
-    ``module:attr`` (a :class:`GuidancePolicy` subclass, built with the
+    """The factory of the guidance policy ``name``: a registered name (``GUIDANCE``), a training
+    policy wrapping another (``WRAPPERS``: ``fading:damping``; the prefix wins over a module
+    of that name), ``module:attr`` (a :class:`GuidancePolicy` subclass, built with the
     :class:`GuidanceConfig`, or a function ``observation -> force (3,) N``) or a saved
     policy file (``POLICY_FILES``). Unknown names raise :class:`ConfigError`."""
     if name in GUIDANCE:
         return GUIDANCE[name]
     if Path(name).suffix in POLICY_FILES:
         return POLICY_FILES[Path(name).suffix](name)
+    head, colon, inner = name.partition(":")
+    if colon and head in WRAPPERS:
+        build_inner = policy_factory(inner)
+        return lambda config: WRAPPERS[head](build_inner(config), config)
     if ":" in name:
         module_name, _, attr = name.partition(":")
         try:

@@ -42,6 +42,7 @@ from skillsim.policy import (
     ImpedanceCommand,
     Observation,
     ServoCommand,
+    is_policy_name,
     is_user_policy,
     policy_factory,
     user_frame,
@@ -104,7 +105,7 @@ class SessionConfig:
         if self.duration_s is not None:
             check_duration(self.duration_s)
         require(
-            self.guidance in GUIDANCE or is_user_policy(self.guidance),
+            is_policy_name(self.guidance),
             "guidance",
             f"one of {', '.join(GUIDANCE)}, module:attr or a policy file",
             self.guidance,

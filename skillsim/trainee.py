@@ -6,13 +6,15 @@ hand's *intended point*), so a device force really pushes the hand and the hand 
 
 The intended point u(t) is voluntary motion (design.md §3):
 
-    u = target + g_ff (M a_target + B v_target) / K      internal-model feedforward
+    u = target + (g_ff M a_target + B_ff v_target) / K   internal-model feedforward
         + correction                                     delayed visual feedback (integral)
         + wander + submovements                          slow drift and 1-4 Hz irregularity
 
-where the correction integrates the error the trainee *sees*, target - stylus, ``delay_s``
-late, with time constant ``correction_time_s``. It is updated at the sample rate and ramped
-linearly over the physics steps in between.
+with B_ff = g_ff B (the hand's own damping) unless the profile sets
+``feedforward_damping_ns_m`` (what a learner has learned of the felt damping,
+``skillsim.learning``). The correction integrates the error the trainee *sees*, target -
+stylus, ``delay_s`` late, with time constant ``correction_time_s``. It is updated at the
+sample rate and ramped linearly over the physics steps in between.
 
 Involuntary motion is a force from the hand's muscles: physiological tremor (band-limited
 noise, default 8-12 Hz, with a slowly varying envelope) and high-frequency jitter (default
@@ -67,8 +69,14 @@ class HandProfile:
     delay_s: float = bounded(0.15, 0.0, 0.5, "s")
     #: time constant of the visual error correction
     correction_time_s: float = bounded(0.45, *HAND_RANGES["correction_time_s"], "s")
-    #: accuracy of the internal model of the limb (1 = perfect)
+    #: accuracy of the internal model of the limb (1 = perfect): the mass term of the
+    #: feedforward is this fraction of the mass felt at the tip
     feedforward_gain: float = bounded(0.9, 0.0, 1.5)
+    #: the damping term of the internal model, what the hand believes it must overcome per
+    #: unit velocity (None: ``feedforward_gain`` x ``damping_ns_m``, the hand's own damping
+    #: at the accuracy of the mass term); a learner (``skillsim.learning``) sets it to what
+    #: it has learned of the felt damping, a device's field included
+    feedforward_damping_ns_m: float | None = bounded(None, 0.0, 200.0, "N s/m")
     #: physiological tremor, RMS at the tip
     tremor_amp_m: float = bounded(1.0e-4, 0.0, MAX_AMPLITUDE_M, "m")
     #: centre frequency of the tremor band
@@ -295,11 +303,14 @@ class Trainee:
                 drift += np.fft.irfft(spectrum, n=n_samples + 1, axis=0)
         velocity = np.gradient(self.targets, sdt, axis=0)
         acceleration = np.gradient(velocity, sdt, axis=0)
-        feedforward = (acceleration @ self.apparent_mass.T + p.damping_ns_m * velocity) / (
-            p.stiffness_n_m
-        )
+        inertial = acceleration @ self.apparent_mass.T
+        if p.feedforward_damping_ns_m is None:  # one accuracy for the whole internal model
+            offset = p.feedforward_gain * ((inertial + p.damping_ns_m * velocity) / p.stiffness_n_m)
+        else:
+            damping = p.feedforward_damping_ns_m
+            offset = (p.feedforward_gain * inertial + damping * velocity) / p.stiffness_n_m
         #: planned point before visual correction, (n_samples + 1, 3) m
-        self.plan = self.targets + p.feedforward_gain * feedforward + drift
+        self.plan = self.targets + offset + drift
         self.plan[0] = self.targets[0]
         self._seen_error = np.zeros_like(self.targets)
         self._correction = np.zeros(3)

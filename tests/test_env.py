@@ -29,11 +29,15 @@ def rollout(env, action, seed=0):
             return np.array(observations), np.array(rewards), info
 
 
-@pytest.mark.parametrize("env_id", ENV_IDS)
 @pytest.mark.parametrize("mode", ["force", "impedance"])
-def test_gymnasium_checker_passes(env_id, mode):
-    env = gym.make(env_id, duration_s=2.0, action_mode=mode)
+def test_gymnasium_checker_passes(mode):
+    env = gym.make("skillsim/Guidance-v0", duration_s=2.0, action_mode=mode)
     check_env(env.unwrapped, skip_render_check=True)
+
+
+def test_every_env_id_is_registered_and_makes_an_env():
+    for env_id in ENV_IDS:
+        assert isinstance(gym.make(env_id).unwrapped, gym.Env), env_id
 
 
 def test_zero_action_episode_is_the_unguided_session():

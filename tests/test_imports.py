@@ -54,9 +54,9 @@ def test_skillnet_and_metrics_are_leaves_without_the_simulator():
 
 
 def test_the_core_never_imports_the_recorder_or_the_terminal():
-    edges = {"skillsim.cli", "skillsim.terminal", "skillsim.viz", "skillsim.envs.recording"}
+    edges = {"skillsim", "skillsim.terminal", "skillsim.viz", "skillsim.envs.recording"}
     for module, imports in MODULES.items():
-        if module not in edges and module != "skillsim":
+        if module not in edges and not module.startswith("skillsim.cli"):
             assert not _internal(imports) & {"skillsim.viz", "skillsim.terminal"}, module
 
 

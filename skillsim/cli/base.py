@@ -1,0 +1,74 @@
+"""The command group and the options its commands share (lengths in mm at this edge)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import click
+
+from skillsim import interrupts, terminal
+from skillsim.outputs import write_folder
+from skillsim.policy import GuidanceConfig
+from skillsim.scenario import check_duration
+from skillsim.trainee import PROFILES
+
+
+def option(*names: str, **kwargs):
+    """``click.option`` that shows its default in the help when it has one."""
+    return click.option(*names, show_default="default" in kwargs, **kwargs)
+
+
+def _check_duration(
+    ctx: click.Context, param: click.Parameter, value: float | None
+) -> float | None:
+    return value if value is None else check_duration(value, "--duration")
+
+
+def comma_list(ctx: click.Context, param: click.Parameter, value: str) -> tuple[str, ...]:
+    """A comma-separated list as a tuple of its non-empty names."""
+    return tuple(name.strip() for name in value.split(",") if name.strip())
+
+
+#: options shared by several commands
+PATH = click.Path(path_type=Path)
+seed_option = option("--seed", type=click.IntRange(min=0), default=0)
+weights_option = option("--weights", type=PATH, help="A SkillNet checkpoint.")
+workers_option = option("--workers", type=click.IntRange(1, 64), default=2, help="Processes.")
+scenario_option = option("--scenario", default="squiggly", help="Built-in name or .toml path.")
+mentor_option = option(
+    "--mentor",
+    default=GuidanceConfig.mentor,
+    help="A library mentor (TASK-expert or TASK-right, TASK a built-in scenario) or a "
+    ".csv/.npy file of positions (m, 30 Hz) whose first 20 s are the window.",
+)
+
+
+def hand_option(default: str):
+    """``--hand``, one of the named profiles."""
+    return option("--hand", type=click.Choice(sorted(PROFILES)), default=default)
+
+
+def duration_option(help: str):
+    """``--duration`` in simulated seconds, checked by the scenario's rule."""
+    return option("--duration", type=float, callback=_check_duration, help=help)
+
+
+def json_option(what: str):
+    """``--json PATH`` (``-``: standard output); ``what`` starts its help."""
+    dash = click.Path(path_type=Path, allow_dash=True)
+    return option("--json", "json_path", type=dash, help=f"{what} ('-': standard output).")
+
+
+def fill_folder(out: Path, write: Callable[[Path], list[Path]]) -> None:
+    """Fill the folder ``out`` with the files ``write(folder)`` makes (Ctrl-C and SIGTERM held
+    until they are complete) and name them."""
+    with interrupts.held():
+        written = write_folder(out, write)
+    terminal.stderr.print(f"written: {', '.join(p.name for p in written)} in {out}")
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="skillsim")
+def cli() -> None:
+    """Simulated mentor-trainee haptic training on a Phantom Premium (MuJoCo)."""

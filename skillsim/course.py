@@ -1,0 +1,450 @@
+"""The training protocol (`skillsim course`): guidance judged by what the learner keeps.
+
+Each learner (``skillsim.learning``) does, once per policy and from the same start (paired):
+
+=============  ===========================================================================
+phase          what
+=============  ===========================================================================
+pre            one unguided trial on the practice scenario, one on the transfer scenario
+practice       ``sessions`` x ``trials`` trials guided by the policy, one day apart
+post           ``post_trials`` unguided trials right after the last practice trial
+retention      one unguided trial after ``retention_days`` without practice
+transfer       one unguided trial on the transfer scenario, the same day
+=============  ===========================================================================
+
+The learner learns from every trial it does, tests included. Every trial is measured as
+`skillsim compare` measures a run, plus the learner's state during it and what it
+experienced (``Learner.learn``). Rows are in the order of the jobs (policy x learner), each
+job a learner's whole course, so results do not depend on which worker ran what.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from skillsim import interrupts, plots
+from skillsim import scenario as scenario_mod
+from skillsim.compare import LABELS, MEASURES, measure
+from skillsim.config import ConfigError, bounded, check_bounds, to_dict
+from skillsim.jobs import SweepInterrupted, map_jobs
+from skillsim.learning import Learner, LearnerConfig, starting_hand
+from skillsim.outputs import write_folder, write_json, writing
+from skillsim.policy import GuidanceConfig, GuidancePolicy, PracticeTrial, policy_factory
+from skillsim.session import Session, SessionConfig, SimulationDiverged
+from skillsim.trainee import PROFILES
+
+PHASES = ("pre", "practice", "post", "retention", "transfer")
+#: the tests a summary compares, (phase, scenario role)
+TESTS = (("pre", "practice"), ("pre", "transfer"), ("post", "practice"))
+#: the learner's state and experience, as columns of trials.csv
+STATE = (
+    "model_mass_gain",
+    "model_damping_ns_m",
+    "fast_damping_ns_m",
+    "slow_damping_ns_m",
+    "wander_amp_mm",
+    "jerk_amp_mm",
+    "tremor_amp_mm",
+    "practice_min",
+    "error_mass_gain",
+    "error_damping_ns_m",
+    "active_share",
+)
+COLUMNS = (
+    "policy",
+    "learner",
+    "step",
+    "session",
+    "trial",
+    "phase",
+    "scenario",
+    "guided",
+    "gain",
+    "status",
+    *MEASURES,
+    "along_track_mm",
+    *STATE,
+)
+
+
+@dataclasses.dataclass(frozen=True)
+class CourseConfig:
+    """A course: every policy in ``policies`` trains ``learners`` learners of ``hand`` (a
+    profile name, or ``cohort:expert`` / ``cohort:novice`` for a draw per learner) for
+    ``sessions`` x ``trials`` practice trials of ``trial_s`` s on ``scenario``."""
+
+    policies: tuple[str, ...] = ("none", "fixture", "damping", "fading")
+    hand: str = "novice"
+    learners: int = bounded(4, 1, 1000)
+    sessions: int = bounded(2, 1, 100)
+    trials: int = bounded(5, 1, 1000)
+    trial_s: float = bounded(20.0, 20.0, 600.0, "s")
+    post_trials: int = bounded(1, 1, 100)
+    retention_days: float = bounded(1.0, 0.0, 365.0, "days")
+    scenario: str = "squiggly"
+    transfer_scenario: str = "figure8"
+    seed: int = 0
+    workers: int = 2
+    guidance: GuidanceConfig = dataclasses.field(default_factory=GuidanceConfig)
+    learner: LearnerConfig = dataclasses.field(default_factory=LearnerConfig)
+
+    def __post_init__(self) -> None:
+        check_bounds(self)
+        if not self.policies or len(set(self.policies)) != len(self.policies):
+            raise ConfigError(f"policies: expected distinct names, got {list(self.policies)}")
+        for policy in self.policies:
+            policy_factory(policy)  # an unknown or unloadable policy fails before any trial
+        kinds = [f"cohort:{kind}" for kind in ("expert", "novice")]
+        if self.hand not in PROFILES and self.hand not in kinds:
+            expected = ", ".join([*PROFILES, *kinds])
+            raise ConfigError(f"hand: expected one of {expected}, got {self.hand!r}")
+        for task in (self.scenario, self.transfer_scenario):
+            scenario_mod.load(task)
+
+    @property
+    def practice_trials(self) -> int:
+        """Practice trials per learner."""
+        return self.sessions * self.trials
+
+
+def along_track_mm(trace: Any) -> float | None:
+    """Mean signed error along the target's direction of motion, mm: negative when the tip
+    lags the target, positive when it leads (the sign of an after-effect)."""
+    if len(trace.time) < 3:
+        return None
+    velocity = np.gradient(trace.target, trace.config.sim.sample_dt, axis=0)
+    speed = np.linalg.norm(velocity, axis=1, keepdims=True)
+    moving = speed[:, 0] > 1e-6
+    direction = velocity[moving] / speed[moving]
+    error = (trace.measured - trace.target)[moving]
+    return 1e3 * float(np.mean(np.sum(error * direction, axis=1))) if moving.any() else None
+
+
+class LearnerCourse:
+    """One learner's course under one policy, trial by trial: :meth:`run` does it all;
+    ``skillsim/Course-v0`` drives :meth:`pre_tests`, :meth:`practice` and :meth:`tests`.
+    ``rows`` holds the trials done, in order."""
+
+    def __init__(
+        self, config: CourseConfig, policy: str, index: int, guidance: GuidancePolicy | None = None
+    ) -> None:
+        self.config = config
+        self.policy_name = policy
+        self.index = index
+        seed = int(np.random.SeedSequence([config.seed, index]).generate_state(1)[0])
+        self.learner = Learner(starting_hand(config.hand, index, config.seed), seed, config.learner)
+        self.policy = guidance or policy_factory(policy)(config.guidance)
+        self.tasks = {
+            "practice": scenario_mod.load(config.scenario),
+            "transfer": scenario_mod.load(config.transfer_scenario),
+        }
+        self.rows: list[dict[str, Any]] = []
+        self.practiced = 0
+
+    def trial(self, phase: str, role: str, day: int, trial: int) -> dict[str, Any]:
+        """Run one trial of ``phase`` on the ``role`` ("practice" or "transfer") scenario,
+        guided only in practice, on course day ``day``; the learner learns from it. Returns
+        its row."""
+        config, guided = self.config, phase == "practice"
+        state = self.learner.state()
+        session_config = SessionConfig(
+            scenario=self.tasks[role],
+            hand_name=config.hand,
+            hand=self.learner.profile(),
+            guidance=self.policy_name if guided else "none",
+            guidance_config=config.guidance,
+            seed=self.learner.next_seed(),
+            duration_s=config.trial_s,
+        )
+        session = Session(session_config, policy=self.policy if guided else None)
+        status = "done"
+        try:
+            trace = session.run()
+        except SimulationDiverged as exc:
+            trace, status = exc.trace, "diverged"
+        figures = measure(trace, config.guidance.weights)
+        experienced = self.learner.learn(trace, session.trainee.apparent_mass)
+        row = {
+            "policy": self.policy_name,
+            "learner": self.index,
+            "step": len(self.rows),
+            "session": day,
+            "trial": trial,
+            "phase": phase,
+            "scenario": session_config.scenario.name,
+            "guided": guided,
+            "gain": self.policy.gain if guided else 0.0,
+            "status": status,
+            **{key: figures[key] for key in MEASURES},
+            "along_track_mm": along_track_mm(trace),
+            **state,
+            **experienced,
+        }
+        self.rows.append(row)
+        return row
+
+    def pre_tests(self) -> list[dict[str, Any]]:
+        """The unguided pre-tests, on the practice and the transfer scenario."""
+        return [self.trial("pre", "practice", 0, 0), self.trial("pre", "transfer", 0, 1)]
+
+    def practice(self) -> dict[str, Any]:
+        """The next practice trial (a day's rest first when a session begins); the policy is
+        told which trial it is and the last one's figures first."""
+        config = self.config
+        session, trial = divmod(self.practiced, config.trials)
+        if trial == 0 and session > 0:
+            self.learner.rest(1.0)
+        practised = [r for r in self.rows if r["phase"] == "practice"]
+        last = practised[-1] if practised else None
+        self.policy.begin_trial(PracticeTrial(self.practiced, config.practice_trials, last))
+        self.practiced += 1
+        return self.trial("practice", "practice", session + 1, trial)
+
+    def tests(self) -> list[dict[str, Any]]:
+        """The post-tests, then retention after the rest and the transfer test."""
+        config = self.config
+        rows = [
+            self.trial("post", "practice", config.sessions, k) for k in range(config.post_trials)
+        ]
+        self.learner.rest(config.retention_days)
+        rows.append(self.trial("retention", "practice", config.sessions + 1, 0))
+        rows.append(self.trial("transfer", "transfer", config.sessions + 1, 0))
+        return rows
+
+    def run(self) -> list[dict[str, Any]]:
+        """The whole course: pre-tests, practice, post-tests, retention and transfer."""
+        self.pre_tests()
+        for _ in range(self.config.practice_trials):
+            self.practice()
+        self.tests()
+        return self.rows
+
+
+def _course_job(job: tuple[CourseConfig, str, int]) -> list[dict[str, Any]]:
+    torch.set_num_threads(1)
+    return LearnerCourse(*job).run()
+
+
+def plan(config: CourseConfig) -> list[tuple[CourseConfig, str, int]]:
+    """The jobs of a course, one per (policy, learner), policy-major."""
+    return [(config, p, k) for p in config.policies for k in range(config.learners)]
+
+
+def run(
+    config: CourseConfig, progress: Callable[[int, int], None] | None = None
+) -> list[dict[str, Any]]:
+    """Every learner's course under every policy, in ``config.workers`` processes; the rows of
+    all trials in job order. An interrupt raises :class:`SweepInterrupted` whose ``results``
+    are the rows of the courses that finished."""
+    try:
+        courses = map_jobs(_course_job, plan(config), config.workers, progress)
+    except SweepInterrupted as exc:
+        exc.results = [row for rows in exc.results if rows is not None for row in rows]
+        raise
+    return [row for rows in courses for row in rows]
+
+
+def sweep(
+    config: CourseConfig, out: Path | None, progress: Callable[[int, int], None] | None = None
+) -> list[dict[str, Any]]:
+    """:func:`run`; an interrupted course writes the finished learners' rows into ``out``
+    (marked incomplete) and raises a ``KeyboardInterrupt`` that says so."""
+    try:
+        return run(config, progress)
+    except SweepInterrupted as exc:
+        partial = exc.results
+        done = len({(r["policy"], r["learner"]) for r in partial})
+        kept = "nothing written (no --out)"
+        if out is not None and partial:
+            with interrupts.held():
+                write_folder(out, lambda folder: write(partial, config, folder, complete=False))
+            kept = f"{out / 'trials.csv'} keeps them"
+        total = len(plan(config))
+        raise KeyboardInterrupt(f"{done} of {total} courses finished; {kept}") from exc.__cause__
+
+
+def _mean_std(values: list[float]) -> list[float | None]:
+    """[mean, std (ddof 1)] of the finite ``values``; None where there are too few."""
+    finite = np.array([v for v in values if v is not None and math.isfinite(v)], dtype=float)
+    mean = float(finite.mean()) if finite.size else None
+    std = float(finite.std(ddof=1)) if finite.size > 1 else None
+    return [mean, std]
+
+
+def _test_rows(rows: list[dict[str, Any]], config: CourseConfig) -> dict[str, list[dict]]:
+    """Per test name, one row per learner, in learner order."""
+    practice, transfer = (
+        scenario_mod.load(s).name for s in (config.scenario, config.transfer_scenario)
+    )
+    pick = {
+        "pre": lambda r: r["phase"] == "pre" and r["scenario"] == practice,
+        "pre_transfer": lambda r: r["phase"] == "pre" and r["scenario"] == transfer,
+        "post": lambda r: r["phase"] == "post" and r["trial"] == 0,
+        "retention": lambda r: r["phase"] == "retention",
+        "transfer": lambda r: r["phase"] == "transfer",
+    }
+    return {name: [r for r in rows if test(r)] for name, test in pick.items()}
+
+
+def _correlation(x: list, y: list) -> float | None:
+    pairs = np.array([(a, b) for a, b in zip(x, y, strict=True) if a is not None and b is not None])
+    if len(pairs) < 3 or np.std(pairs[:, 0]) == 0 or np.std(pairs[:, 1]) == 0:
+        return None
+    return float(np.corrcoef(pairs[:, 0], pairs[:, 1])[0, 1])
+
+
+def summarize(rows: list[dict[str, Any]], config: CourseConfig) -> dict[str, Any]:
+    """Per policy: mean ± std over learners of the tests' tracking RMSE and P(expert), of the
+    practice trials, the learning gain pre - retention, the transfer gain (transfer pre-test
+    - transfer test) and the after-effect (first post-test - last practice trial, along the
+    track); and how well SkillNet's P(expert) follows the learner's true state."""
+    policies = {}
+    for policy in config.policies:
+        mine = [r for r in rows if r["policy"] == policy]
+        tests = _test_rows(mine, config)
+        practice = [r for r in mine if r["phase"] == "practice"]
+        last = [
+            r
+            for r in practice
+            if r["session"] == config.sessions and r["trial"] == config.trials - 1
+        ]
+        entry: dict[str, Any] = {"learners": len(tests["pre"])}
+        for name, test in tests.items():
+            entry[name] = {
+                m: _mean_std([r[m] for r in test]) for m in ("tracking_rmse_mm", "expert_prob")
+            }
+        entry["practice"] = {
+            m: _mean_std([r[m] for r in practice]) for m in ("tracking_rmse_mm", "expert_prob")
+        }
+        entry["learning_gain_mm"] = _mean_std(
+            [
+                a["tracking_rmse_mm"] - b["tracking_rmse_mm"]
+                for a, b in zip(tests["pre"], tests["retention"], strict=True)
+            ]
+        )
+        entry["transfer_gain_mm"] = _mean_std(
+            [
+                a["tracking_rmse_mm"] - b["tracking_rmse_mm"]
+                for a, b in zip(tests["pre_transfer"], tests["transfer"], strict=True)
+            ]
+        )
+        entry["after_effect_along_mm"] = _mean_std(
+            [
+                a["along_track_mm"] - b["along_track_mm"]
+                for a, b in zip(tests["post"], last, strict=True)
+            ]
+        )
+        policies[policy] = entry
+    unguided = [r for r in rows if not r["guided"]]
+    variability = [math.hypot(r["wander_amp_mm"], r["jerk_amp_mm"]) for r in unguided]
+    skillnet = {
+        "trials": len(unguided),
+        "r_expert_prob_tracking_rmse": _correlation(
+            [r["expert_prob"] for r in unguided], [r["tracking_rmse_mm"] for r in unguided]
+        ),
+        "r_expert_prob_variability": _correlation(
+            [r["expert_prob"] for r in unguided], variability
+        ),
+    }
+    return {"policies": policies, "skillnet": skillnet}
+
+
+def _cell(pair: list[float | None], digits: int = 3) -> str:
+    mean, std = pair
+    if mean is None:
+        return "n/a"
+    return f"{mean:.{digits}f}" + ("" if std is None else f" ± {std:.{digits}f}")
+
+
+def markdown(summary: dict[str, Any], config: CourseConfig, complete: bool = True) -> str:
+    """The summary as markdown: the tests' tracking RMSE and P(expert) per policy, the gains,
+    the after-effect and SkillNet's correlations."""
+    lines = [
+        f"# skillsim course · {config.hand} · {config.learners} learners · "
+        f"{config.sessions} x {config.trials} practice trials of {config.trial_s:g} s on "
+        f"{config.scenario} · transfer {config.transfer_scenario} · seed {config.seed}",
+        "",
+        *(
+            ["**Incomplete**: interrupted; only the learners who finished are counted.", ""]
+            if not complete
+            else []
+        ),
+        "Tracking RMSE (mm), mean ± std over learners; all tests unguided.",
+        "",
+        "| policy | pre | practice (guided) | post | retention | transfer pre | transfer "
+        "| gain pre - retention | transfer gain | after-effect along track |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for policy, e in summary["policies"].items():
+        cells = [
+            e[k]["tracking_rmse_mm"]
+            for k in ("pre", "practice", "post", "retention", "pre_transfer", "transfer")
+        ]
+        gains = [e["learning_gain_mm"], e["transfer_gain_mm"], e["after_effect_along_mm"]]
+        lines.append(f"| {policy} | " + " | ".join(_cell(c) for c in [*cells, *gains]) + " |")
+    lines += [
+        "",
+        "SkillNet P(expert), mean ± std over learners.",
+        "",
+        "| policy | pre | practice (guided) | post | retention | transfer |",
+        "|---|---|---|---|---|---|",
+    ]
+    for policy, e in summary["policies"].items():
+        cells = [e[k]["expert_prob"] for k in ("pre", "practice", "post", "retention", "transfer")]
+        lines.append(f"| {policy} | " + " | ".join(_cell(c) for c in cells) + " |")
+    net = summary["skillnet"]
+
+    def r(value: float | None) -> str:
+        return "n/a" if value is None else f"{value:+.2f}"
+
+    lines += [
+        "",
+        f"SkillNet as a learning curve, over the {net['trials']} unguided trials: Pearson r of "
+        f"P(expert) with tracking RMSE {r(net['r_expert_prob_tracking_rmse'])}, with the "
+        f"learner's variability amplitude {r(net['r_expert_prob_variability'])}.",
+    ]
+    return "\n".join(lines) + "\n"
+
+
+def write(
+    rows: list[dict[str, Any]], config: CourseConfig, out: Path, complete: bool = True
+) -> list[Path]:
+    """``trials.csv``, ``summary.json``, ``summary.md``, ``learning_curves.png`` and
+    ``retention.png`` in the folder ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    with writing(out / "trials.csv") as path, path.open("w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=COLUMNS)
+        writer.writeheader()
+        writer.writerows(rows)
+    summary = summarize(rows, config)
+    resolved = {"config": to_dict(config), "complete": complete, **summary}
+    write_json(out / "summary.json", resolved)
+    with writing(out / "summary.md") as path:
+        path.write_text(markdown(summary, config, complete))
+    plots.learning_curves(rows, config.policies, LABELS, out / "learning_curves.png")
+    plots.retention_bars(summary["policies"], out / "retention.png")
+    names = ("trials.csv", "summary.json", "summary.md", "learning_curves.png", "retention.png")
+    return [out / name for name in names]
+
+
+def record(rows: list[dict[str, Any]], config: CourseConfig, out: Path) -> list[Path]:
+    """One Rerun recording per learner in the folder ``out``, ``learner-K.rrd``: its learning
+    curves and state under every policy on the timeline ``trial``."""
+    from skillsim import viz  # rerun is imported only when recordings are asked for
+
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for learner in sorted({row["learner"] for row in rows}):
+        path = out / f"learner-{learner}.rrd"
+        mine = [row for row in rows if row["learner"] == learner]
+        viz.record_course(mine, path, {"learner": learner, "course": to_dict(config)})
+        paths.append(path)
+    return paths

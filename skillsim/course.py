@@ -301,48 +301,53 @@ def _correlation(x: list, y: list) -> float | None:
     return float(np.corrcoef(pairs[:, 0], pairs[:, 1])[0, 1])
 
 
-def summarize(rows: list[dict[str, Any]], config: CourseConfig) -> dict[str, Any]:
-    """Per policy: mean ± std over learners of the tests' tracking RMSE and P(expert), of the
-    practice trials, the learning gain pre - retention, the transfer gain (transfer pre-test
-    - transfer test) and the after-effect (first post-test - last practice trial, along the
-    track); and how well SkillNet's P(expert) follows the learner's true state."""
-    policies = {}
-    for policy in config.policies:
-        mine = [r for r in rows if r["policy"] == policy]
-        tests = _test_rows(mine, config)
-        practice = [r for r in mine if r["phase"] == "practice"]
-        last = [
-            r
-            for r in practice
-            if r["session"] == config.sessions and r["trial"] == config.trials - 1
-        ]
-        entry: dict[str, Any] = {"learners": len(tests["pre"])}
-        for name, test in tests.items():
-            entry[name] = {
-                m: _mean_std([r[m] for r in test]) for m in ("tracking_rmse_mm", "expert_prob")
-            }
-        entry["practice"] = {
-            m: _mean_std([r[m] for r in practice]) for m in ("tracking_rmse_mm", "expert_prob")
+def _difference(first: list[dict], second: list[dict], key: str) -> list[float | None]:
+    """[mean, std] over learners of ``first[k][key] - second[k][key]`` (paired rows)."""
+    pairs = zip(first, second, strict=True)
+    return _mean_std([a[key] - b[key] for a, b in pairs if None not in (a[key], b[key])])
+
+
+def _policy_summary(rows: list[dict[str, Any]], config: CourseConfig) -> dict[str, Any]:
+    """The summary of one policy's rows (see :func:`summarize`)."""
+    tests = _test_rows(rows, config)
+    practice = [r for r in rows if r["phase"] == "practice"]
+    entry: dict[str, Any] = {"learners": len(tests["pre"])}
+    for name, test in {**tests, "practice": practice}.items():
+        entry[name] = {
+            m: _mean_std([r[m] for r in test]) for m in ("tracking_rmse_mm", "expert_prob")
         }
-        entry["learning_gain_mm"] = _mean_std(
-            [
-                a["tracking_rmse_mm"] - b["tracking_rmse_mm"]
-                for a, b in zip(tests["pre"], tests["retention"], strict=True)
-            ]
-        )
-        entry["transfer_gain_mm"] = _mean_std(
-            [
-                a["tracking_rmse_mm"] - b["tracking_rmse_mm"]
-                for a, b in zip(tests["pre_transfer"], tests["transfer"], strict=True)
-            ]
-        )
-        entry["after_effect_along_mm"] = _mean_std(
-            [
-                a["along_track_mm"] - b["along_track_mm"]
-                for a, b in zip(tests["post"], last, strict=True)
-            ]
-        )
-        policies[policy] = entry
+    entry["practice_curve_mm"] = [
+        _mean_std([r["tracking_rmse_mm"] for r in practice if r["step"] == step])
+        for step in sorted({r["step"] for r in practice})
+    ]
+    entry["learning_gain_mm"] = _difference(tests["pre"], tests["retention"], "tracking_rmse_mm")
+    entry["transfer_gain_mm"] = _difference(
+        tests["pre_transfer"], tests["transfer"], "tracking_rmse_mm"
+    )
+    entry["pre_along_track_mm"] = _mean_std([r["along_track_mm"] for r in tests["pre"]])
+    entry["post_along_track_mm"] = [
+        _mean_std([r["along_track_mm"] for r in rows if r["phase"] == "post" and r["trial"] == k])
+        for k in range(config.post_trials)
+    ]
+    entry["after_effect_along_mm"] = _difference(tests["post"], tests["pre"], "along_track_mm")
+    return entry
+
+
+def summarize(rows: list[dict[str, Any]], config: CourseConfig) -> dict[str, Any]:
+    """Per policy: mean ± std over learners of the tests' tracking RMSE and P(expert) and of
+    the guided practice trials; the practice curve; the learning gain pre - retention; the
+    transfer gain (transfer pre-test - transfer test); the along-track error of the pre- and
+    post-tests and the after-effect (first post-test - pre-test, along the track: positive
+    when the learner leads more than before); the retention paired against ``none`` when it
+    was run. And how well SkillNet's P(expert) follows the learner's true state."""
+    policies = {
+        p: _policy_summary([r for r in rows if r["policy"] == p], config) for p in config.policies
+    }
+    if "none" in policies:
+        baseline = _test_rows([r for r in rows if r["policy"] == "none"], config)["retention"]
+        for policy, entry in policies.items():
+            mine = _test_rows([r for r in rows if r["policy"] == policy], config)["retention"]
+            entry["retention_vs_none_mm"] = _difference(mine, baseline, "tracking_rmse_mm")
     unguided = [r for r in rows if not r["guided"]]
     variability = [math.hypot(r["wander_amp_mm"], r["jerk_amp_mm"]) for r in unguided]
     skillnet = {
@@ -364,48 +369,61 @@ def _cell(pair: list[float | None], digits: int = 3) -> str:
     return f"{mean:.{digits}f}" + ("" if std is None else f" ± {std:.{digits}f}")
 
 
+def _table(header: list[str], rows: list[list[str]]) -> list[str]:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    return lines + ["| " + " | ".join(row) + " |" for row in rows]
+
+
 def markdown(summary: dict[str, Any], config: CourseConfig, complete: bool = True) -> str:
-    """The summary as markdown: the tests' tracking RMSE and P(expert) per policy, the gains,
-    the after-effect and SkillNet's correlations."""
-    lines = [
-        f"# skillsim course · {config.hand} · {config.learners} learners · "
-        f"{config.sessions} x {config.trials} practice trials of {config.trial_s:g} s on "
-        f"{config.scenario} · transfer {config.transfer_scenario} · seed {config.seed}",
-        "",
-        *(
-            ["**Incomplete**: interrupted; only the learners who finished are counted.", ""]
-            if not complete
-            else []
-        ),
-        "Tracking RMSE (mm), mean ± std over learners; all tests unguided.",
-        "",
-        "| policy | pre | practice (guided) | post | retention | transfer pre | transfer "
-        "| gain pre - retention | transfer gain | after-effect along track |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+    """The summary as markdown: tracking RMSE of the tests and the gains, the along-track
+    error (after-effect and washout), P(expert), and SkillNet's correlations."""
+    policies = summary["policies"]
+    tests = ("pre", "practice", "post", "retention", "pre_transfer", "transfer")
+    gains = ("retention_vs_none_mm", "learning_gain_mm", "transfer_gain_mm")
+    tracking = [
+        [name]
+        + [_cell(e[t]["tracking_rmse_mm"]) for t in tests]
+        + [_cell(e.get(g, [None, None])) for g in gains]
+        for name, e in policies.items()
     ]
-    for policy, e in summary["policies"].items():
-        cells = [
-            e[k]["tracking_rmse_mm"]
-            for k in ("pre", "practice", "post", "retention", "pre_transfer", "transfer")
+    along = [
+        [
+            name,
+            _cell(e["pre_along_track_mm"]),
+            *map(_cell, e["post_along_track_mm"]),
+            _cell(e["after_effect_along_mm"]),
         ]
-        gains = [e["learning_gain_mm"], e["transfer_gain_mm"], e["after_effect_along_mm"]]
-        lines.append(f"| {policy} | " + " | ".join(_cell(c) for c in [*cells, *gains]) + " |")
-    lines += [
-        "",
-        "SkillNet P(expert), mean ± std over learners.",
-        "",
-        "| policy | pre | practice (guided) | post | retention | transfer |",
-        "|---|---|---|---|---|---|",
+        for name, e in policies.items()
     ]
-    for policy, e in summary["policies"].items():
-        cells = [e[k]["expert_prob"] for k in ("pre", "practice", "post", "retention", "transfer")]
-        lines.append(f"| {policy} | " + " | ".join(_cell(c) for c in cells) + " |")
+    expert = [[name, *(_cell(e[t]["expert_prob"]) for t in tests)] for name, e in policies.items()]
     net = summary["skillnet"]
 
     def r(value: float | None) -> str:
         return "n/a" if value is None else f"{value:+.2f}"
 
-    lines += [
+    post = [f"post {k + 1}" for k in range(config.post_trials)]
+    names = ["pre", "practice (guided)", "post", "retention", "transfer pre", "transfer"]
+    incomplete = "**Incomplete**: interrupted; only the learners who finished are counted."
+    lines = [
+        f"# skillsim course · {config.hand} · {config.learners} learners · {config.sessions} x "
+        f"{config.trials} practice trials of {config.trial_s:g} s on {config.scenario} · "
+        f"transfer {config.transfer_scenario} · seed {config.seed}",
+        "",
+        *([incomplete, ""] if not complete else []),
+        "Tracking RMSE (mm), mean ± std over learners; every test is unguided.",
+        "",
+        *_table(
+            ["policy", *names, "retention - none", "pre - retention", "transfer gain"], tracking
+        ),
+        "",
+        "Mean error along the target's direction (mm; negative: lagging), and the after-effect "
+        "(first post-test - pre-test).",
+        "",
+        *_table(["policy", "pre", *post, "after-effect"], along),
+        "",
+        "SkillNet P(expert), mean ± std over learners.",
+        "",
+        *_table(["policy", *names], expert),
         "",
         f"SkillNet as a learning curve, over the {net['trials']} unguided trials: Pearson r of "
         f"P(expert) with tracking RMSE {r(net['r_expert_prob_tracking_rmse'])}, with the "

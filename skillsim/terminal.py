@@ -61,6 +61,11 @@ def progress(label: str, unit: str, total: int) -> Iterator[Update]:
     yield update
 
 
+def print_text(text: str) -> None:
+    """Print ``text`` (e.g. markdown) to standard output as it is: no wrapping, no markup."""
+    stdout.print(text, soft_wrap=True, markup=False, highlight=False)
+
+
 def spawn_viewer(path: Path) -> None:
     """Open the Rerun viewer on the recording ``path`` in its own session (``rerun FILE``;
     ``rerun.spawn`` starts a viewer for a live stream and takes no file)."""

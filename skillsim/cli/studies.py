@@ -115,7 +115,7 @@ def reproduce(out: Path, weights: Path | None, **sizes: int) -> None:
     config = report.ReproduceConfig(**sizes, weights=str(weights or ""))
     check_folder(out)
     results = report.reproduce(model, config, progress=terminal.stderr.print)
-    terminal.stdout.print(report.markdown(results))
+    terminal.print_text(report.markdown(results))
     fill_folder(out, lambda folder: report.write(results, folder))
 
 
@@ -206,7 +206,7 @@ def course(out: Path | None, record: Path | None, mentor: str, **sizes: Any) -> 
     with terminal.progress("training", "courses", total) as update:
         rows = course_mod.sweep(config, out, progress=lambda done, _: update(done))
     summary = course_mod.summarize(rows, config)
-    terminal.stdout.print(course_mod.markdown(summary, config))
+    terminal.print_text(course_mod.markdown(summary, config))
     if out is not None:
         fill_folder(out, lambda folder: course_mod.write(rows, config, folder))
     if record is not None:

@@ -302,9 +302,11 @@ def _correlation(x: list, y: list) -> float | None:
 
 
 def _difference(first: list[dict], second: list[dict], key: str) -> list[float | None]:
-    """[mean, std] over learners of ``first[k][key] - second[k][key]`` (paired rows)."""
-    pairs = zip(first, second, strict=True)
-    return _mean_std([a[key] - b[key] for a, b in pairs if None not in (a[key], b[key])])
+    """[mean, std] over the learners in both of ``first[key] - second[key]`` (rows paired by
+    learner)."""
+    other = {r["learner"]: r[key] for r in second}
+    pairs = [(r[key], other.get(r["learner"])) for r in first]
+    return _mean_std([a - b for a, b in pairs if a is not None and b is not None])
 
 
 def _policy_summary(rows: list[dict[str, Any]], config: CourseConfig) -> dict[str, Any]:

@@ -212,3 +212,20 @@ def test_sigterm_during_compare_keeps_finished_rows_and_stops_only_its_own_worke
     assert all(r["tracking_rmse_mm"] == "" for r in rows if r["status"] == "not run")
     assert "**Incomplete**" in (tmp_path / "cmp" / "summary.md").read_text()
     no_partial_files(tmp_path)
+
+
+def test_sigterm_during_a_course_keeps_the_finished_learners(tmp_path):
+    args = ["course", "--policies", "none,fixture", "--learners", "4", "--sessions", "1",
+            "--trials", "3", "--workers", "2", "--out", "course"]  # fmt: skip
+    run = Running(args, tmp_path, process_group=0)
+    run.wait_for(r"training: [1-5]/8 courses")
+    run.proc.send_signal(signal.SIGTERM)
+    code, lines = run.finish()
+    assert code == 143
+    line = last_line(lines, "SIGTERM")
+    assert "of 8 courses finished" in line and "trials.csv" in line
+    rows = list(csv.DictReader((tmp_path / "course" / "trials.csv").open()))
+    finished = {(r["policy"], r["learner"]) for r in rows}
+    assert 1 <= len(finished) < 8 and len(rows) == 8 * len(finished)  # whole courses only
+    assert "**Incomplete**" in (tmp_path / "course" / "summary.md").read_text()
+    no_partial_files(tmp_path)

@@ -209,7 +209,7 @@ def learning_curves(
     one colour per policy; each test phase has its marker (unguided), practice is guided."""
     plt = pyplot()
     colours = plt.get_cmap("tab10")
-    fig, axes = plt.subplots(2, 1, figsize=(8.0, 6.4), sharex=True)
+    fig, axes = plt.subplots(2, 1, figsize=(9.5, 6.4), sharex=True)
     for ax, measure in zip(axes, ("tracking_rmse_mm", "expert_prob"), strict=True):
         for j, policy in enumerate(policies):
             mine = [r for r in rows if r["policy"] == policy and r[measure] is not None]
@@ -224,11 +224,15 @@ def learning_curves(
                 at = [k for k, s in enumerate(steps) if _phase_at(mine, s) == phase]
                 ax.plot(np.array(steps)[at], mean[at], marker, color=colour, ms=4, ls="none")
         ax.set_ylabel(labels[measure])
+    axes[0].set_yscale("log")  # a field's guided error dwarfs the tests'
+    plain = plt.matplotlib.ticker.FormatStrFormatter("%g")
+    axes[0].yaxis.set_major_formatter(plain)
+    axes[0].yaxis.set_minor_formatter(plain)
     axes[1].set_xlabel("trial of the course (pre, practice, post, retention, transfer)")
     for phase, marker in PHASE_MARKERS.items():
         axes[0].plot([], [], marker, color="grey", ls="none", label=phase)
-    axes[0].legend(fontsize=8, ncol=2, frameon=False)
-    return _save(fig, path)
+    fig.legend(*axes[0].get_legend_handles_labels(), loc="center right", fontsize=8, frameon=False)
+    return _save(fig, path, rect=(0, 0, 0.86, 1))  # the legend right of the panels
 
 
 def _phase_at(rows: list[dict[str, Any]], step: int) -> str:

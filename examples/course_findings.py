@@ -163,10 +163,14 @@ def main(novice_folder: str, skilled_folder: str) -> None:
             p: paired(kept, test_rows(rows, p, "retention", practice))
             for p in ("fixture", "error-augmentation")
         }
-    assist = benefit["novice"]["fixture"][0] > benefit["skilled"]["fixture"][0]
-    augment = (
-        benefit["skilled"]["error-augmentation"][0] > benefit["novice"]["error-augmentation"][0]
-    )
+
+    def more(first: tuple[float, float], second: tuple[float, float]) -> bool:
+        """first > second by more than twice the standard error of the difference."""
+        return first[0] - second[0] > 2 * math.hypot(first[1], second[1])
+
+    assist = more(benefit["novice"]["fixture"], benefit["skilled"]["fixture"])
+    augmented = benefit["skilled"]["error-augmentation"]
+    augment = more(augmented, benefit["novice"]["error-augmentation"]) and more(augmented, (0, 0))
     lines += [
         "## 4. Skill decides",
         "",
@@ -181,7 +185,8 @@ def main(novice_folder: str, skilled_folder: str) -> None:
         ),
         "",
         f"- assistance helps the less skilled more: {verdict(assist)}",
-        f"- error augmentation helps the skilled more: {verdict(augment)}",
+        f"- error augmentation helps the skilled (and more than the less skilled): "
+        f"{verdict(augment)}",
         "",
         "## SkillNet as a learning curve",
         "",

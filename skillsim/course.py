@@ -91,7 +91,7 @@ class CourseConfig:
     retention_days: float = bounded(1.0, 0.0, 365.0, "days")
     scenario: str = "squiggly"
     transfer_scenario: str = "figure8"
-    seed: int = 0
+    seed: int = bounded(0, 0, math.inf)
     workers: int = 2
     guidance: GuidanceConfig = dataclasses.field(default_factory=GuidanceConfig)
     learner: LearnerConfig = dataclasses.field(default_factory=LearnerConfig)
@@ -151,14 +151,17 @@ class LearnerCourse:
 
     def trial(self, phase: str, role: str, day: int, trial: int) -> dict[str, Any]:
         """Run one trial of ``phase`` on the ``role`` ("practice" or "transfer") scenario,
-        guided only in practice, on course day ``day``; the learner learns from it. Returns
-        its row."""
+        guided only in practice, recorded under the session index ``day`` (0: the pre-tests;
+        then the practice sessions; the last + 1: retention and transfer); the learner learns
+        from it. The scenario's ``[hand]`` overrides apply on top of the learner's hand.
+        Returns its row."""
         config, guided = self.config, phase == "practice"
         state = self.learner.state()
+        task = self.tasks[role]
         session_config = SessionConfig(
-            scenario=self.tasks[role],
+            scenario=task,
             hand_name=config.hand,
-            hand=self.learner.profile(),
+            hand=task.hand(self.learner.profile()),
             guidance=self.policy_name if guided else "none",
             guidance_config=config.guidance,
             seed=self.learner.next_seed(),
@@ -253,22 +256,34 @@ def run(
 
 
 def sweep(
-    config: CourseConfig, out: Path | None, progress: Callable[[int, int], None] | None = None
+    config: CourseConfig,
+    out: Path | None,
+    record: Path | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> list[dict[str, Any]]:
     """:func:`run`; an interrupted course writes the finished learners' rows into ``out``
-    (marked incomplete) and raises a ``KeyboardInterrupt`` that says so."""
+    (marked incomplete) and their recordings into ``record``, and raises a
+    ``KeyboardInterrupt`` that says so."""
     try:
         return run(config, progress)
     except SweepInterrupted as exc:
         partial = exc.results
         done = len({(r["policy"], r["learner"]) for r in partial})
-        kept = "nothing written (no --out)"
-        if out is not None and partial:
-            with interrupts.held():
+        kept = [] if out is None else [f"{out / 'trials.csv'} keeps them"]
+        if record is not None:
+            kept.append(f"{record} has their recordings")
+        with interrupts.held():
+            if partial and out is not None:
                 write_folder(out, lambda folder: write(partial, config, folder, complete=False))
-            kept = f"{out / 'trials.csv'} keeps them"
+            if partial and record is not None:
+                write_folder(record, lambda folder: write_recordings(partial, config, folder))
+        if not partial:
+            kept = ["none finished, nothing written"]
+        elif not kept:
+            kept = ["nothing written (no --out)"]
         total = len(plan(config))
-        raise KeyboardInterrupt(f"{done} of {total} courses finished; {kept}") from exc.__cause__
+        message = f"{done} of {total} courses finished; {'; '.join(kept)}"
+        raise KeyboardInterrupt(message) from exc.__cause__
 
 
 def _mean_std(values: list[float]) -> list[float | None]:
@@ -279,14 +294,12 @@ def _mean_std(values: list[float]) -> list[float | None]:
     return [mean, std]
 
 
-def _test_rows(rows: list[dict[str, Any]], config: CourseConfig) -> dict[str, list[dict]]:
-    """Per test name, one row per learner, in learner order."""
-    practice, transfer = (
-        scenario_mod.load(s).name for s in (config.scenario, config.transfer_scenario)
-    )
+def _test_rows(rows: list[dict[str, Any]]) -> dict[str, list[dict]]:
+    """Per test name, one row per learner, in learner order: the pre-tests are trials 0
+    (practice scenario) and 1 (transfer scenario)."""
     pick = {
-        "pre": lambda r: r["phase"] == "pre" and r["scenario"] == practice,
-        "pre_transfer": lambda r: r["phase"] == "pre" and r["scenario"] == transfer,
+        "pre": lambda r: r["phase"] == "pre" and r["trial"] == 0,
+        "pre_transfer": lambda r: r["phase"] == "pre" and r["trial"] == 1,
         "post": lambda r: r["phase"] == "post" and r["trial"] == 0,
         "retention": lambda r: r["phase"] == "retention",
         "transfer": lambda r: r["phase"] == "transfer",
@@ -295,7 +308,14 @@ def _test_rows(rows: list[dict[str, Any]], config: CourseConfig) -> dict[str, li
 
 
 def _correlation(x: list, y: list) -> float | None:
-    pairs = np.array([(a, b) for a, b in zip(x, y, strict=True) if a is not None and b is not None])
+    """Pearson r of the pairs where both values are finite; None for fewer than 3 or none
+    varying."""
+    finite = [
+        (a, b)
+        for a, b in zip(x, y, strict=True)
+        if a is not None and b is not None and math.isfinite(a) and math.isfinite(b)
+    ]
+    pairs = np.array(finite)
     if len(pairs) < 3 or np.std(pairs[:, 0]) == 0 or np.std(pairs[:, 1]) == 0:
         return None
     return float(np.corrcoef(pairs[:, 0], pairs[:, 1])[0, 1])
@@ -311,7 +331,7 @@ def _difference(first: list[dict], second: list[dict], key: str) -> list[float |
 
 def _policy_summary(rows: list[dict[str, Any]], config: CourseConfig) -> dict[str, Any]:
     """The summary of one policy's rows (see :func:`summarize`)."""
-    tests = _test_rows(rows, config)
+    tests = _test_rows(rows)
     practice = [r for r in rows if r["phase"] == "practice"]
     entry: dict[str, Any] = {"learners": len(tests["pre"])}
     for name, test in {**tests, "practice": practice}.items():
@@ -346,9 +366,9 @@ def summarize(rows: list[dict[str, Any]], config: CourseConfig) -> dict[str, Any
         p: _policy_summary([r for r in rows if r["policy"] == p], config) for p in config.policies
     }
     if "none" in policies:
-        baseline = _test_rows([r for r in rows if r["policy"] == "none"], config)["retention"]
+        baseline = _test_rows([r for r in rows if r["policy"] == "none"])["retention"]
         for policy, entry in policies.items():
-            mine = _test_rows([r for r in rows if r["policy"] == policy], config)["retention"]
+            mine = _test_rows([r for r in rows if r["policy"] == policy])["retention"]
             entry["retention_vs_none_mm"] = _difference(mine, baseline, "tracking_rmse_mm")
     unguided = [r for r in rows if not r["guided"]]
     variability = [math.hypot(r["wander_amp_mm"], r["jerk_amp_mm"]) for r in unguided]
@@ -455,7 +475,7 @@ def write(
     return [out / name for name in names]
 
 
-def record(rows: list[dict[str, Any]], config: CourseConfig, out: Path) -> list[Path]:
+def write_recordings(rows: list[dict[str, Any]], config: CourseConfig, out: Path) -> list[Path]:
     """One Rerun recording per learner in the folder ``out``, ``learner-K.rrd``: its learning
     curves and state under every policy on the timeline ``trial``."""
     from skillsim import viz  # rerun is imported only when recordings are asked for

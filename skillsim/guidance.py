@@ -345,6 +345,9 @@ class ScaledGuidance(GuidancePolicy):
         super().reset(session)
         self.inner.reset(session)
 
+    def begin_trial(self, trial: PracticeTrial) -> None:
+        self.inner.begin_trial(trial)  # a wrapped policy that adapts keeps adapting
+
     def command(self, observation: Observation) -> ServoCommand:
         command = self.inner.command(observation)
         self.status = self.inner.status
@@ -366,6 +369,7 @@ class FadingGuidance(ScaledGuidance):
         self.name = f"fading:{inner.name}"
 
     def begin_trial(self, trial: PracticeTrial) -> None:
+        super().begin_trial(trial)
         fraction = trial.index / trial.total
         if self.config.fading_schedule == "linear":
             self.gain = 1.0 - fraction
@@ -385,6 +389,7 @@ class AssistAsNeeded(ScaledGuidance):
         self.name = f"assist-as-needed:{inner.name}"
 
     def begin_trial(self, trial: PracticeTrial) -> None:
+        super().begin_trial(trial)
         if trial.index == 0 or trial.last is None or trial.last["tracking_rmse_mm"] is None:
             self.gain = 1.0
             return

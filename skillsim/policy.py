@@ -262,12 +262,15 @@ def policy_factory(name: str) -> Callable[[GuidanceConfig], GuidancePolicy]:
     policy file (``POLICY_FILES``). Unknown names raise :class:`ConfigError`."""
     if name in GUIDANCE:
         return GUIDANCE[name]
-    if Path(name).suffix in POLICY_FILES:
-        return POLICY_FILES[Path(name).suffix](name)
     head, colon, inner = name.partition(":")
     if colon and head in WRAPPERS:
-        build_inner = policy_factory(inner)
+        try:
+            build_inner = policy_factory(inner)
+        except ConfigError as exc:
+            raise ConfigError(f"guidance {name!r}: {exc}") from None
         return lambda config: WRAPPERS[head](build_inner(config), config)
+    if Path(name).suffix in POLICY_FILES:
+        return POLICY_FILES[Path(name).suffix](name)
     if ":" in name:
         module_name, _, attr = name.partition(":")
         try:

@@ -12,8 +12,22 @@ from gymnasium.utils.env_checker import check_env
 from skillsim import course
 from skillsim.config import ConfigError
 from skillsim.course import CourseConfig, LearnerCourse
-from skillsim.guidance import AssistAsNeeded, FadingGuidance, VirtualFixture
-from skillsim.policy import GuidanceConfig, PracticeTrial, policy_factory
+from skillsim.guidance import (
+    AssistAsNeeded,
+    FadingGuidance,
+    ScaledGuidance,
+    VirtualFixture,
+    scaled,
+)
+from skillsim.policy import (
+    GuidanceConfig,
+    ImpedanceCommand,
+    PracticeTrial,
+    is_policy_name,
+    is_user_policy,
+    policy_factory,
+)
+from skillsim.resources import scenarios_dir
 from skillsim.session import Session, trial_config
 from skillsim.trace import summary
 from skillsim.trainee import PROFILES
@@ -89,6 +103,28 @@ def test_the_summary_is_computed_from_the_rows(rows):
     assert none["retention_vs_none_mm"] == [0.0, 0.0]
     assert len(none["practice_curve_mm"]) == SMALL.practice_trials
     assert -1 <= result["skillnet"]["r_expert_prob_tracking_rmse"] <= 1
+    # the summary pairs rows by learner, not by their order
+    shuffled = course.summarize(list(reversed(rows)), SMALL)
+    assert shuffled["policies"] == result["policies"]
+
+
+def test_the_same_scenario_for_practice_and_transfer_counts_each_learner_once():
+    config = CourseConfig(policies=("none",), learners=1, sessions=1, trials=1,
+                          transfer_scenario="squiggly")  # fmt: skip
+    entry = course.summarize(course.run(config), config)["policies"]["none"]
+    assert entry["learners"] == 1 and entry["learning_gain_mm"][1] is None
+
+
+def test_a_scenarios_hand_overrides_apply_on_top_of_the_learners_hand(tmp_path):
+    shaky = tmp_path / "shaky.toml"
+    text = (scenarios_dir() / "squiggly.toml").read_text()
+    shaky.write_text(text + "\n[hand]\ntremor_amp_m = 6e-4\n")
+
+    def pre_tremor(scenario):
+        config = CourseConfig(policies=("none",), learners=1, scenario=str(scenario))
+        return LearnerCourse(config, "none", 0).pre_tests()[0]["tremor_energy"]
+
+    assert pre_tremor(shaky) > 2 * pre_tremor("squiggly")
 
 
 def test_fading_schedules_and_assist_as_needed_follow_their_rules():
@@ -117,8 +153,32 @@ def test_wrapped_policy_names_build_the_training_policies():
     built = policy_factory("fading:damping")(GuidanceConfig())
     assert isinstance(built, FadingGuidance) and built.inner.name == "damping"
     assert isinstance(policy_factory("assist-as-needed")(GuidanceConfig()), AssistAsNeeded)
-    with pytest.raises(ConfigError, match="nothing"):
+    with pytest.raises(ConfigError, match="'fading:nothing'"):
         policy_factory("fading:nothing")
+    with pytest.raises(ConfigError, match=r"x\.zip: policy file not found"):
+        policy_factory("fading:x.zip")  # the prefix wins over the file suffix
+    assert is_policy_name("fading:fixture") and not is_policy_name("fading:nothing")
+    assert is_user_policy("fading:pkg.mod:attr") and not is_user_policy("fading:fixture")
+
+
+def test_a_wrapped_training_policy_keeps_adapting():
+    nested = policy_factory("fading:assist-as-needed")(GuidanceConfig())
+    nested.begin_trial(PracticeTrial(0, 4))
+    nested.begin_trial(PracticeTrial(1, 4, {"tracking_rmse_mm": 0.4}))
+    assert nested.gain == 0.75 and nested.inner.gain == pytest.approx(0.8)
+
+
+def test_a_scaled_policy_scales_its_command_and_at_gain_one_is_the_policy():
+    config = trial_config("squiggly", "left", guidance="fixture", seed=3, duration_s=5.0)
+    plain = Session(config).run()
+    full = Session(config, policy=ScaledGuidance(VirtualFixture(GuidanceConfig()), 1.0)).run()
+    np.testing.assert_array_equal(full.device_force, plain.device_force)
+    off = Session(config, policy=ScaledGuidance(VirtualFixture(GuidanceConfig()), 0.0)).run()
+    assert not off.device_force.any()
+    command = ImpedanceCommand(np.ones(3), np.full(3, 100.0), np.full(3, 2.0), np.full(3, 0.5))
+    half = scaled(command, 0.5)
+    np.testing.assert_array_equal(half.reference, command.reference)
+    assert (half.stiffness, half.damping, half.force) == pytest.approx((50.0, 1.0, 0.25))
 
 
 @pytest.mark.parametrize("hand", sorted(PROFILES))
@@ -187,6 +247,7 @@ def test_course_command_writes_its_files_and_recordings(tmp_path, capsys):
         (["--trial-s", "5"], "trial_s"),
         (["--policies", "none,bogus"], "bogus"),
         (["--learners", "0"], "--learners"),
+        (["--retention-days", "-1"], "retention_days"),
     ],
 )
 def test_course_command_bad_arguments_get_one_line(args, message, capsys):

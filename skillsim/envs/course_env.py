@@ -38,7 +38,7 @@ class CourseEnv(gym.Env):
                   tremor and noise energy (mm), SkillNet's P(expert), mean device
                   force (N); the fraction of practice done; the last gain
     reward        0 per practice trial; at the end, minus the retention test's tracking
-                  RMSE in mm (what the learner kept)
+                  RMSE in mm (what the learner kept; -100 if it had no samples)
     episode       ``sessions`` x ``trials`` steps, then terminated
     info          ``row``: the last trial's row of ``trials.csv``; at the end ``tests``:
                   the post, retention and transfer rows
@@ -92,5 +92,6 @@ class CourseEnv(gym.Env):
         tests = self.course.tests()
         retention = next(r for r in tests if r["phase"] == "retention")
         info["tests"] = tests
-        reward = -float(retention["tracking_rmse_mm"] or 0.0)
+        error = retention["tracking_rmse_mm"]  # None only if the trial diverged at once
+        reward = -(OBSERVED["tracking_rmse_mm"] if error is None else float(error))
         return self._observe(row), reward, True, False, info

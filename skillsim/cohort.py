@@ -102,7 +102,7 @@ class CohortConfig:
     classes: tuple[str, ...] = ("expert", "novice")
     tasks: tuple[str, ...] = TRAINING_TASKS
     #: at least one 20 s window
-    trial_s: float = bounded(30.0, 20.0, scenario.MAX_DURATION_S, "s")
+    trial_s: float = bounded(30.0, 20.0, math.inf, "s")
     trials_per_task: int = bounded(1, 1, math.inf)
     seed: int = 0
     split: str = "train"

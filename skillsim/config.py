@@ -117,10 +117,30 @@ def replace(obj: T, where: str, **changes: Any) -> T:
         raise ConfigError(f"{where}.{exc}") from None
 
 
-def bounded(default: Any, low: float, high: float, unit: str = "", *, above: bool = False) -> Any:
+def bounded(
+    default: Any,
+    low: float,
+    high: float,
+    unit: str = "",
+    *,
+    above: bool = False,
+    below: bool = False,
+) -> Any:
     """A config field whose value (each element, for a tuple) lies in [``low``, ``high``]
-    (``low`` excluded if ``above``), in ``unit``; checked by :func:`check_bounds`."""
-    return dataclasses.field(default=default, metadata={"bounds": (low, high, above), "unit": unit})
+    (``low`` excluded if ``above``, ``high`` if ``below``), in ``unit``; checked by
+    :func:`check_bounds`."""
+    metadata = {"bounds": (low, high, above), "below": below, "unit": unit}
+    return dataclasses.field(default=default, metadata=metadata)
+
+
+def _span(low: float, high: float, above: bool, below: bool, unit: str) -> str:
+    """The words for a range, e.g. "more than 0 and less than 0.001 m"."""
+    if math.isinf(high):
+        return f"{'more than' if above else 'at least'} {low:g}{unit}"
+    if not above and not below:
+        return f"{low:g} to {high:g}{unit}"
+    lower = f"{'more than' if above else 'at least'} {low:g}"
+    return f"{lower} and {'less than' if below else 'at most'} {high:g}{unit}"
 
 
 def check_bounds(obj: Any) -> None:
@@ -130,20 +150,17 @@ def check_bounds(obj: Any) -> None:
         if "bounds" not in f.metadata:
             continue
         low, high, above = f.metadata["bounds"]
+        below = f.metadata["below"]
         value = getattr(obj, f.name)
         if value is None:  # an optional field left unset
             continue
         values = value if isinstance(value, tuple) else (value,)
-        inside = all((low < v if above else low <= v) and v <= high for v in values)
+        inside = all(
+            (low < v if above else low <= v) and (v < high if below else v <= high) for v in values
+        )
         unit = f" {f.metadata['unit']}" if f.metadata["unit"] else ""
         each = "each " if isinstance(value, tuple) else ""
-        if math.isinf(high):
-            span = f"{'more than' if above else 'at least'} {low:g}{unit}"
-        elif above:
-            span = f"more than {low:g} and at most {high:g}{unit}"
-        else:
-            span = f"{low:g} to {high:g}{unit}"
-        require(inside, f.name, f"{each}{span}", value)
+        require(inside, f.name, each + _span(low, high, above, below, unit), value)
 
 
 def require(condition: bool, key: str, expectation: str, value: Any) -> None:

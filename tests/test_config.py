@@ -92,3 +92,7 @@ def test_every_declared_range_is_checked_with_the_field_and_its_unit(cls, field)
         )
         with pytest.raises(ConfigError, match=rf"^{field.name}: "):
             dataclasses.replace(cls(), **{field.name: too_big})
+    if field.metadata["below"]:  # an excluded upper end is itself outside
+        end = tuple(high for _ in default) if isinstance(default, tuple) else high
+        with pytest.raises(ConfigError, match=rf"^{field.name}: expected .*less than"):
+            dataclasses.replace(cls(), **{field.name: end})

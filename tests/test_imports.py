@@ -1,5 +1,8 @@
 """The house's data flow: module-level imports form no circle, skillnet/ and metrics stay
-leaves, and the core never imports the recorder (design.md §4)."""
+leaves, the transfer sits on SkillNet, and the core never reaches the front ends. Imports are
+read from the source, at module level (in ``try`` and ``if`` blocks too, not under
+``TYPE_CHECKING`` and not inside functions), and each rule is checked on their transitive
+closure."""
 
 from __future__ import annotations
 
@@ -17,10 +20,27 @@ def _module_name(path: Path) -> str:
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
+FILES = {_module_name(path): path for path in PACKAGE.rglob("*.py")}
+
+
+def _statements(body: list[ast.stmt]):
+    """The statements that run when the module is imported."""
+    for node in body:
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef | ast.ClassDef):
+            continue
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            yield from _statements(node.orelse)
+            continue
+        yield node
+        for block in ("body", "orelse", "finalbody", "handlers"):
+            for child in getattr(node, block, []):
+                yield from _statements(getattr(child, "body", None) or [child])
+
+
 def _imports(path: Path) -> set[str]:
-    """What ``path`` imports at module level (not under TYPE_CHECKING, not in functions)."""
+    """What ``path`` imports when it is imported."""
     names = set()
-    for node in ast.parse(path.read_text()).body:
+    for node in _statements(ast.parse(path.read_text()).body):
         if isinstance(node, ast.ImportFrom) and node.module:
             submodules = {f"{node.module}.{alias.name}" for alias in node.names}
             modules = submodules & set(FILES)
@@ -31,7 +51,6 @@ def _imports(path: Path) -> set[str]:
     return names
 
 
-FILES = {_module_name(path): path for path in PACKAGE.rglob("*.py")}
 MODULES = {module: _imports(path) for module, path in FILES.items()}
 
 
@@ -39,31 +58,46 @@ def _internal(imports: set[str]) -> set[str]:
     return {name for name in imports if name in MODULES}
 
 
+def _reached(module: str) -> set[str]:
+    """Every module and top-level library that importing ``module`` imports."""
+    seen, todo = set(), [module]
+    while todo:
+        for name in MODULES[todo.pop()]:
+            top = name if name in MODULES else name.split(".")[0]
+            if top not in seen:
+                seen.add(top)
+                if top in MODULES:
+                    todo.append(top)
+    return seen
+
+
 def test_module_level_imports_form_no_circle():
     graph = {module: _internal(imports) - {module} for module, imports in MODULES.items()}
     graphlib.TopologicalSorter(graph).prepare()  # raises CycleError on a circle
 
 
-def test_skillnet_and_metrics_are_leaves_without_the_simulator():
+def test_skillnet_and_metrics_reach_neither_mujoco_nor_the_simulator():
     allowed = {"skillsim.config", "skillsim.metrics", "skillsim.outputs"}
-    for module, imports in MODULES.items():
+    for module in MODULES:
         if module.startswith("skillsim.skillnet") or module == "skillsim.metrics":
-            assert "mujoco" not in {name.split(".")[0] for name in imports}, module
-            others = {n for n in _internal(imports) if not n.startswith("skillsim.skillnet")}
-            assert others <= allowed, (module, others - allowed)
+            reached = _reached(module)
+            assert "mujoco" not in reached, module
+            internal = {
+                n for n in reached if n in MODULES and not n.startswith("skillsim.skillnet")
+            }
+            assert internal <= allowed, (module, internal - allowed)
 
 
-def test_the_core_never_imports_the_recorder_or_the_terminal():
-    edges = {"skillsim", "skillsim.terminal", "skillsim.viz", "skillsim.envs.recording"}
-    for module, imports in MODULES.items():
+def test_the_core_never_reaches_a_front_end():
+    front = {"skillsim.viz", "skillsim.terminal", "skillsim.envs.recording"}
+    edges = front | {"skillsim", "skillsim.envs"}
+    for module in MODULES:
         if module not in edges and not module.startswith("skillsim.cli"):
-            assert not _internal(imports) & {"skillsim.viz", "skillsim.terminal"}, module
+            reached = _reached(module)
+            assert not reached & front, (module, reached & front)
+            assert not any(n.startswith("skillsim.cli") for n in reached), module
 
 
 def test_the_transfer_sits_on_skillnet_not_on_the_simulator():
-    assert not _internal(MODULES["skillsim.transfer"]) & {
-        "skillsim.session",
-        "skillsim.device",
-        "skillsim.trainee",
-        "skillsim.scenario",
-    }
+    simulator = {"mujoco", "skillsim.session", "skillsim.device", "skillsim.trainee"}
+    assert not _reached("skillsim.transfer") & (simulator | {"skillsim.scenario"})

@@ -34,7 +34,9 @@ def comma_list(ctx: click.Context, param: click.Parameter, value: str) -> tuple[
 PATH = click.Path(path_type=Path)
 seed_option = option("--seed", type=click.IntRange(min=0), default=0)
 weights_option = option("--weights", type=PATH, help="A SkillNet checkpoint.")
-workers_option = option("--workers", type=click.IntRange(1, 64), default=2, help="Processes.")
+workers_option = option(
+    "--workers", type=click.IntRange(1, 64), default=2, help="Worker processes."
+)
 scenario_option = option("--scenario", default="squiggly", help="Built-in name or .toml path.")
 mentor_option = option(
     "--mentor",

@@ -42,11 +42,26 @@ from skillsim.skillnet.checkpoint import load_checkpoint
     default="louo",
     help="JIGSAWS evaluation: Leave One User Out or Leave One SuperTrial Out.",
 )
-@option("--out", type=PATH, default=Path("skillnet-run"), help="Folder for the checkpoint.")
+@option(
+    "--out",
+    type=PATH,
+    default=Path("skillnet-run"),
+    help="Folder for skillnet.safetensors and skillnet.json.",
+)
 @seed_option
 @option("--epochs", type=click.IntRange(min=1, max=1000), help="Maximum epochs [default: 40].")
-@option("--subjects", type=click.IntRange(4, 2000), default=150, help="Per class, for training.")
-@option("--test-subjects", type=click.IntRange(1, 2000), default=100, help="Per class, held out.")
+@option(
+    "--subjects",
+    type=click.IntRange(4, 2000),
+    default=150,
+    help="Synthetic training subjects per class.",
+)
+@option(
+    "--test-subjects",
+    type=click.IntRange(1, 2000),
+    default=100,
+    help="Held-out synthetic subjects per class (seeds never used in training).",
+)
 @workers_option
 @option(
     "--columns",
@@ -115,8 +130,8 @@ def reproduce(out: Path, weights: Path | None, **sizes: int) -> None:
     config = report.ReproduceConfig(**sizes, weights=str(weights or ""))
     check_folder(out)
     results = report.reproduce(model, config, progress=terminal.stderr.print)
-    terminal.print_text(report.markdown(results))
     fill_folder(out, lambda folder: report.write(results, folder))
+    terminal.print_text(report.markdown(results))
 
 
 @cli.command(name="compare")

@@ -44,7 +44,7 @@ class SkillNetConfig:
     #: m, size of the latent feature vector f
     latent_dim: int = bounded(32, 1, 4096)
     #: added to |X| / N before the log
-    log_floor_m: float = bounded(1e-9, 0.0, 1e-3, "m", above=True)
+    log_floor_m: float = bounded(1e-9, 0.0, 1e-3, "m", above=True, below=True)
 
     def __post_init__(self) -> None:
         check_bounds(self)

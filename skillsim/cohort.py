@@ -36,7 +36,6 @@ import math
 import os
 import zipfile
 from collections.abc import Callable
-from contextlib import AbstractContextManager
 from pathlib import Path
 from typing import Literal
 
@@ -44,7 +43,7 @@ import numpy as np
 
 from skillsim import scenario
 from skillsim.config import bounded, check_bounds, require, to_dict
-from skillsim.jobs import map_jobs
+from skillsim.jobs import Tracker, map_jobs, untracked
 from skillsim.outputs import atomic
 from skillsim.resources import model_path, scenarios_dir
 from skillsim.session import Session, SessionConfig
@@ -231,18 +230,15 @@ def synthetic_sets(
     test_subjects: int,
     workers: int = 1,
     use_cache: bool = True,
-    tracker: Callable[[str, str, int], AbstractContextManager[Callable[..., None]]] | None = None,
+    tracker: Tracker = untracked,
 ) -> dict[str, tuple[dict[str, object], list[Trial]]]:
     """The :func:`synthetic_splits` simulated (or loaded from the cache): split -> (its
-    cohort's config as data, its trials). ``tracker(label, "trials", total)`` (optional) gives
-    the ``update(done)`` each cohort reports to."""
+    cohort's config as data, its trials). ``tracker(label, "trials", total)`` gives the
+    ``update(done)`` each cohort reports to."""
     sets = {}
     for name, config in synthetic_splits(seed, subjects, test_subjects).items():
-        if tracker is None:
-            trials = generate(config, workers, use_cache=use_cache)
-        else:
-            with tracker(f"simulating {name} cohort", "trials", n_trials(config)) as update:
-                trials = generate(config, workers, lambda done, _: update(done), use_cache)
+        with tracker(f"simulating {name} cohort", "trials", n_trials(config)) as update:
+            trials = generate(config, workers, lambda done, _: update(done), use_cache)
         sets[name] = (to_dict(config), trials)
     return sets
 

@@ -39,6 +39,7 @@ from skillsim.learning import Learner, LearnerConfig, starting_hand
 from skillsim.outputs import write_folder, write_json, writing
 from skillsim.policy import GuidanceConfig, GuidancePolicy, PracticeTrial, policy_factory
 from skillsim.session import Session, SessionConfig, SimulationDiverged
+from skillsim.trace import Trace
 from skillsim.trainee import PROFILES
 
 PHASES = ("pre", "practice", "post", "retention", "transfer")
@@ -115,7 +116,7 @@ class CourseConfig:
         return self.sessions * self.trials
 
 
-def along_track_mm(trace: Any) -> float | None:
+def along_track_mm(trace: Trace) -> float | None:
     """Mean signed error along the target's direction of motion, mm: negative when the tip
     lags the target, positive when it leads (the sign of an after-effect)."""
     if len(trace.time) < 3:
@@ -147,7 +148,6 @@ class LearnerCourse:
             "transfer": scenario_mod.load(config.transfer_scenario),
         }
         self.rows: list[dict[str, Any]] = []
-        self.practiced = 0
 
     def trial(self, phase: str, role: str, day: int, trial: int) -> dict[str, Any]:
         """Run one trial of ``phase`` on the ``role`` ("practice" or "transfer") scenario,
@@ -194,6 +194,11 @@ class LearnerCourse:
         self.rows.append(row)
         return row
 
+    @property
+    def practiced(self) -> int:
+        """Practice trials done so far."""
+        return sum(row["phase"] == "practice" for row in self.rows)
+
     def pre_tests(self) -> list[dict[str, Any]]:
         """The unguided pre-tests, on the practice and the transfer scenario."""
         return [self.trial("pre", "practice", 0, 0), self.trial("pre", "transfer", 0, 1)]
@@ -205,10 +210,8 @@ class LearnerCourse:
         session, trial = divmod(self.practiced, config.trials)
         if trial == 0 and session > 0:
             self.learner.rest(1.0)
-        practised = [r for r in self.rows if r["phase"] == "practice"]
-        last = practised[-1] if practised else None
+        last = next((r for r in reversed(self.rows) if r["phase"] == "practice"), None)
         self.policy.begin_trial(PracticeTrial(self.practiced, config.practice_trials, last))
-        self.practiced += 1
         return self.trial("practice", "practice", session + 1, trial)
 
     def tests(self) -> list[dict[str, Any]]:
@@ -329,9 +332,10 @@ def _difference(first: list[dict], second: list[dict], key: str) -> list[float |
     return _mean_std([a - b for a, b in pairs if a is not None and b is not None])
 
 
-def _policy_summary(rows: list[dict[str, Any]], config: CourseConfig) -> dict[str, Any]:
-    """The summary of one policy's rows (see :func:`summarize`)."""
-    tests = _test_rows(rows)
+def _policy_summary(
+    rows: list[dict[str, Any]], tests: dict[str, list[dict]], config: CourseConfig
+) -> dict[str, Any]:
+    """The summary of one policy's rows and their ``tests`` (see :func:`summarize`)."""
     practice = [r for r in rows if r["phase"] == "practice"]
     entry: dict[str, Any] = {"learners": len(tests["pre"])}
     for name, test in {**tests, "practice": practice}.items():
@@ -362,14 +366,14 @@ def summarize(rows: list[dict[str, Any]], config: CourseConfig) -> dict[str, Any
     post-tests and the after-effect (first post-test - pre-test, along the track: positive
     when the learner leads more than before); the retention paired against ``none`` when it
     was run. And how well SkillNet's P(expert) follows the learner's true state."""
-    policies = {
-        p: _policy_summary([r for r in rows if r["policy"] == p], config) for p in config.policies
-    }
+    by_policy = {p: [r for r in rows if r["policy"] == p] for p in config.policies}
+    tests = {p: _test_rows(mine) for p, mine in by_policy.items()}
+    policies = {p: _policy_summary(mine, tests[p], config) for p, mine in by_policy.items()}
     if "none" in policies:
-        baseline = _test_rows([r for r in rows if r["policy"] == "none"])["retention"]
+        baseline = tests["none"]["retention"]
         for policy, entry in policies.items():
-            mine = _test_rows([r for r in rows if r["policy"] == policy])["retention"]
-            entry["retention_vs_none_mm"] = _difference(mine, baseline, "tracking_rmse_mm")
+            retention = tests[policy]["retention"]
+            entry["retention_vs_none_mm"] = _difference(retention, baseline, "tracking_rmse_mm")
     unguided = [r for r in rows if not r["guided"]]
     variability = [math.hypot(r["wander_amp_mm"], r["jerk_amp_mm"]) for r in unguided]
     skillnet = {

@@ -333,13 +333,19 @@ def scaled(command: ServoCommand, gain: float) -> ServoCommand:
 
 class ScaledGuidance(GuidancePolicy):
     """Another policy's output scaled by ``gain`` in [0, 1]: what a training policy changes
-    between trials, and what ``skillsim/Course-v0``'s action sets."""
+    between trials, and what ``skillsim/Course-v0``'s action sets. Its name is
+    ``PREFIX:inner`` (``prefix``: the training policy's name)."""
 
-    def __init__(self, inner: GuidancePolicy, gain: float = 1.0) -> None:
+    prefix = "scaled"
+
+    def __init__(
+        self, inner: GuidancePolicy, config: GuidanceConfig | None = None, *, gain: float = 1.0
+    ) -> None:
         self.inner = inner
+        self.config = config or GuidanceConfig()
         self.gain = gain
         self.servo_rate = inner.servo_rate
-        self.name = f"scaled:{inner.name}"
+        self.name = f"{self.prefix}:{inner.name}"
 
     def reset(self, session: Session) -> None:
         super().reset(session)
@@ -354,7 +360,8 @@ class ScaledGuidance(GuidancePolicy):
         return scaled(command, self.gain)
 
     def servo_force(self, encoder: np.ndarray, velocity: np.ndarray, t: float) -> np.ndarray:
-        return self.gain * self.inner.servo_force(encoder, velocity, t)
+        force = self.inner.servo_force(encoder, velocity, t)
+        return force if self.gain == 1.0 else self.gain * force  # 1 kHz: no product at 1
 
 
 class FadingGuidance(ScaledGuidance):
@@ -363,10 +370,7 @@ class FadingGuidance(ScaledGuidance):
     exp(-k / (``fading_time_constant`` n))). Plain ``fading`` fades the ``fixture``. A single
     run is its first trial (gain 1)."""
 
-    def __init__(self, inner: GuidancePolicy, config: GuidanceConfig) -> None:
-        super().__init__(inner)
-        self.config = config
-        self.name = f"fading:{inner.name}"
+    prefix = "fading"
 
     def begin_trial(self, trial: PracticeTrial) -> None:
         super().begin_trial(trial)
@@ -383,10 +387,7 @@ class AssistAsNeeded(ScaledGuidance):
     gain <- f gain + g max(0, e - d) in [0, 1] (``aan_forgetting``, ``aan_gain_per_mm``,
     ``aan_deadband_mm``), from 1. Plain ``assist-as-needed`` assists with the ``fixture``."""
 
-    def __init__(self, inner: GuidancePolicy, config: GuidanceConfig) -> None:
-        super().__init__(inner)
-        self.config = config
-        self.name = f"assist-as-needed:{inner.name}"
+    prefix = "assist-as-needed"
 
     def begin_trial(self, trial: PracticeTrial) -> None:
         super().begin_trial(trial)
@@ -454,4 +455,4 @@ GUIDANCE.update(
         "error-augmentation": ErrorAugmentation,
     }
 )
-WRAPPERS.update({"fading": FadingGuidance, "assist-as-needed": AssistAsNeeded})
+WRAPPERS.update({wrapper.prefix: wrapper for wrapper in (FadingGuidance, AssistAsNeeded)})

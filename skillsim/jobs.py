@@ -3,11 +3,23 @@ finish in, and an interruption that keeps the finished ones and stops only our o
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import AbstractContextManager
 from typing import Any
 
 from skillsim import interrupts
+
+#: ``tracker(label, unit, total)``: a context manager that gives ``update(done, status="")``
+#: for a job of ``total`` units (the CLI passes ``skillsim.terminal.progress``)
+Tracker = Callable[[str, str, int], AbstractContextManager[Callable[..., None]]]
+
+
+@contextlib.contextmanager
+def untracked(label: str, unit: str, total: int) -> Iterator[Callable[..., None]]:
+    """The :data:`Tracker` that shows nothing."""
+    yield lambda *args, **kwargs: None
 
 
 class SweepInterrupted(KeyboardInterrupt):

@@ -220,8 +220,9 @@ def learning_curves(
             colour = colours(j % 10)
             ax.plot(steps, mean, color=colour, lw=1.2, label=policy)
             ax.fill_between(steps, mean - std, mean + std, color=colour, alpha=0.15, lw=0)
+            phases = {r["step"]: r["phase"] for r in mine}
             for phase, marker in PHASE_MARKERS.items():
-                at = [k for k, s in enumerate(steps) if _phase_at(mine, s) == phase]
+                at = [k for k, s in enumerate(steps) if phases[s] == phase]
                 ax.plot(np.array(steps)[at], mean[at], marker, color=colour, ms=4, ls="none")
         ax.set_ylabel(labels[measure])
     axes[0].set_yscale("log")  # a field's guided error dwarfs the tests'
@@ -233,10 +234,6 @@ def learning_curves(
         axes[0].plot([], [], marker, color="grey", ls="none", label=phase)
     fig.legend(*axes[0].get_legend_handles_labels(), loc="center right", fontsize=8, frameon=False)
     return _save(fig, path, rect=(0, 0, 0.86, 1))  # the legend right of the panels
-
-
-def _phase_at(rows: list[dict[str, Any]], step: int) -> str:
-    return next(r["phase"] for r in rows if r["step"] == step)
 
 
 def retention_bars(policies: dict[str, dict[str, Any]], path: Path) -> Path:

@@ -61,7 +61,9 @@ class GuidanceConfig:
 
     The training policies (gains change between the practice trials of a course):
     ``fading_schedule``: how ``fading`` lowers its gain over the practice trials, "linear"
-    (1 - k / n at trial k of n) or "exponential" (exp(-k / (``fading_time_constant`` n))).
+    (1 - k / n at trial k of n) or "exponential" (exp(-k / (``fading_time_constant`` n)));
+    both schedules and the time constant are assumptions (Heuer & Lüttgen 2014 compared
+    fading and growing guidance, not schedules).
     ``aan_forgetting``, ``aan_gain_per_mm``, ``aan_deadband_mm``: ``assist-as-needed``
     (Emken, Benitez & Reinkensmeyer 2007): gain_{k+1} = f gain_k + g max(0, e_k - d),
     clipped to [0, 1], e_k the last trial's tracking RMSE in mm, starting at 1 (values are
@@ -69,7 +71,8 @@ class GuidanceConfig:
     unguided tracking error).
     ``augmentation_gain``: the factor G by which ``error-augmentation`` amplifies the error
     from the path (Patton et al. 2013: 2), by a force (1 - 1/G) ``arm_stiffness_n_m`` (x - p)
-    away from the closest path point p, at most ``augmentation_max_force_n``.
+    away from the closest path point p, at most ``augmentation_max_force_n`` (1 N, an
+    assumption: a bound well inside the device's 8.5 N).
     ``arm_stiffness_n_m``: the arm stiffness the device assumes (van Beek et al. 2015).
     """
 
@@ -236,20 +239,27 @@ class FunctionPolicy(GuidancePolicy):
         return ForceCommand(force)
 
 
+def unwrap(name: str) -> tuple[str | None, str]:
+    """(the training policy's prefix, the name it wraps) of ``name``; (None, ``name``) when no
+    registered prefix wraps it (``WRAPPERS``)."""
+    head, colon, inner = name.partition(":")
+    return (head, inner) if colon and head in WRAPPERS else (None, name)
+
+
 def is_user_policy(name: str) -> bool:
     """Whether ``name`` names a user's policy: ``module:attr`` or a saved policy file, alone
     or wrapped by a training policy (``fading:module:attr``)."""
-    head, colon, inner = name.partition(":")
-    if colon and head in WRAPPERS:
+    prefix, inner = unwrap(name)
+    if prefix is not None:
         return is_user_policy(inner)
-    return bool(colon) or Path(name).suffix in POLICY_FILES
+    return ":" in name or Path(name).suffix in POLICY_FILES
 
 
 def is_policy_name(name: str) -> bool:
     """Whether ``name`` can name a policy (checked without loading user code): a registered
     name, a wrapped one, or a user's policy."""
-    head, colon, inner = name.partition(":")
-    if colon and head in WRAPPERS:
+    prefix, inner = unwrap(name)
+    if prefix is not None:
         return is_policy_name(inner)
     return name in GUIDANCE or is_user_policy(name)
 
@@ -262,13 +272,13 @@ def policy_factory(name: str) -> Callable[[GuidanceConfig], GuidancePolicy]:
     policy file (``POLICY_FILES``). Unknown names raise :class:`ConfigError`."""
     if name in GUIDANCE:
         return GUIDANCE[name]
-    head, colon, inner = name.partition(":")
-    if colon and head in WRAPPERS:
+    prefix, inner = unwrap(name)
+    if prefix is not None:
         try:
             build_inner = policy_factory(inner)
         except ConfigError as exc:
             raise ConfigError(f"guidance {name!r}: {exc}") from None
-        return lambda config: WRAPPERS[head](build_inner(config), config)
+        return lambda config: WRAPPERS[prefix](build_inner(config), config)
     if Path(name).suffix in POLICY_FILES:
         return POLICY_FILES[Path(name).suffix](name)
     if ":" in name:

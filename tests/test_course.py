@@ -171,9 +171,9 @@ def test_a_wrapped_training_policy_keeps_adapting():
 def test_a_scaled_policy_scales_its_command_and_at_gain_one_is_the_policy():
     config = trial_config("squiggly", "left", guidance="fixture", seed=3, duration_s=5.0)
     plain = Session(config).run()
-    full = Session(config, policy=ScaledGuidance(VirtualFixture(GuidanceConfig()), 1.0)).run()
+    full = Session(config, policy=ScaledGuidance(VirtualFixture(GuidanceConfig()), gain=1.0)).run()
     np.testing.assert_array_equal(full.device_force, plain.device_force)
-    off = Session(config, policy=ScaledGuidance(VirtualFixture(GuidanceConfig()), 0.0)).run()
+    off = Session(config, policy=ScaledGuidance(VirtualFixture(GuidanceConfig()), gain=0.0)).run()
     assert not off.device_force.any()
     command = ImpedanceCommand(np.ones(3), np.full(3, 100.0), np.full(3, 2.0), np.full(3, 0.5))
     half = scaled(command, 0.5)

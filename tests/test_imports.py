@@ -77,7 +77,13 @@ def test_module_level_imports_form_no_circle():
 
 
 def test_skillnet_and_metrics_reach_neither_mujoco_nor_the_simulator():
-    allowed = {"skillsim.config", "skillsim.metrics", "skillsim.outputs"}
+    allowed = {
+        "skillsim.config",
+        "skillsim.metrics",
+        "skillsim.outputs",
+        "skillsim.jobs",  # the progress protocol (standard library only)
+        "skillsim.interrupts",
+    }
     for module in MODULES:
         if module.startswith("skillsim.skillnet") or module == "skillsim.metrics":
             reached = _reached(module)

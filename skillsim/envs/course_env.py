@@ -74,7 +74,7 @@ class CourseEnv(gym.Env):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
         learner = int(self.np_random.integers(2**31))
-        guidance = ScaledGuidance(policy_factory(self.policy)(self.config.guidance), 0.0)
+        guidance = ScaledGuidance(policy_factory(self.policy)(self.config.guidance), gain=0.0)
         self.course = LearnerCourse(self.config, self.policy, learner, guidance)
         self.gain = 0.0
         row = self.course.pre_tests()[0]

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Sequence
-from contextlib import AbstractContextManager
 from typing import Any
 
 import numpy as np
@@ -19,6 +18,7 @@ import torch
 from torch import nn
 
 from skillsim.config import to_dict
+from skillsim.jobs import Tracker, untracked
 from skillsim.skillnet.data import (
     AXIS_PERMUTATIONS,
     DataError,
@@ -289,16 +289,11 @@ class TrainingRun:
         }
 
 
-def fitter(
-    config: TrainConfig,
-    tracker: Callable[[str, str, int], AbstractContextManager[Callable[..., None]]] | None = None,
-) -> Fit:
+def fitter(config: TrainConfig, tracker: Tracker = untracked) -> Fit:
     """The :data:`Fit` that trains with ``config``; ``tracker(label, "epochs", epochs)``
-    (optional) gives the ``update(epoch, status)`` that each model's epochs report to."""
+    gives the ``update(epoch, status)`` that each model's epochs report to."""
 
     def fit(fit_trials: list[Trial], val_trials: list[Trial], label: str, disjoint_by: str):
-        if tracker is None:
-            return train(fit_trials, val_trials, config=config, disjoint_by=disjoint_by)
         with tracker(f"training {label}", "epochs", config.epochs) as update:
             return train(
                 fit_trials,

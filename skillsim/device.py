@@ -117,6 +117,16 @@ class Device:
         #: the encoder's filtered velocity at the last :meth:`sense`, (3,) m/s
         self.velocity = np.zeros(3)
         self._last_encoder: np.ndarray | None = None
+        # what the scalar servo loop (``skillsim.session``) reads directly, once per step
+        #: the tip site's id and its true position in MuJoCo's data, a live (3,) view
+        self.tip_id = self._tip
+        self.tip_xpos = data.site_xpos[self._tip]
+        #: the translational Jacobian buffer that ``mj_jacSite`` fills, (3, nv)
+        self.jacp = self._jacp
+        #: the Jacobian's columns of the yaw, shoulder and elbow joints, and the motors' ctrl
+        #: indices (q1, q2, q3 order)
+        self.joint_dofs = tuple(model.joint(j).dofadr[0] for j in JOINTS)
+        self.motor_ids = tuple(model.actuator(a).id for a in MOTORS)
 
     # --- state -------------------------------------------------------------------------------
     def joint_angles(self) -> np.ndarray:
@@ -152,7 +162,27 @@ class Device:
         mujoco.mj_jacSite(self.model, self.data, self._jacp, None, self._tip)
         return self._jacp @ self.data.qvel
 
+    @property
+    def velocity_alpha(self) -> float:
+        """The velocity filter's gain per servo step: v <- v + alpha (raw - v)."""
+        return float(self._velocity_alpha)
+
+    @property
+    def last_encoder(self) -> np.ndarray | None:
+        """The encoder reading of the last :meth:`sense`, (3,) m; None after a restart."""
+        return self._last_encoder
+
+    def continue_servo(self, last_encoder: np.ndarray, velocity: np.ndarray) -> None:
+        """Take over the state of a servo loop run outside :meth:`sense`: its last encoder
+        reading (3,) m and filtered velocity (3,) m/s."""
+        self._last_encoder, self.velocity = last_encoder, velocity
+
     # --- sensing -----------------------------------------------------------------------------
+    def encoder_noise(self, steps: int) -> np.ndarray:
+        """The sensor noise of the next ``steps`` readings, (steps, 3) m: the same draws, in
+        the same order, as ``steps`` calls of :meth:`read_encoder` would take."""
+        return self.rng.normal(0.0, self.config.encoder_noise_m, (steps, 3))
+
     def read_encoder(self) -> np.ndarray:
         """What the controller sees: the tip position quantised to the encoder resolution plus
         white sensor noise, (3,) m."""
@@ -203,3 +233,15 @@ class Device:
         MuJoCo computed the actuator forces, e.g. after ``mj_forward``)."""
         torque = self.data.actuator_force[self._motors]
         return np.linalg.solve(self.jacobian().T, torque)
+
+
+def motor_torques(jacp: list[list[float]], dofs: tuple[int, ...], force: tuple) -> tuple:
+    """tau = J^T F (3,) N m for the Phantom joints q1, q2, q3 from MuJoCo's translational
+    Jacobian rows ``jacp`` (3 lists of nv, m/rad), the joints' columns ``dofs`` and the tip force
+    ``force`` (3 floats, N), on Python floats (the 1 kHz path). J = jacp[:, dofs] @
+    ``_PHANTOM_TO_MUJOCO``, so tau = (g_yaw, g_shoulder - g_elbow, g_elbow) with g = jacp^T F."""
+    fx, fy, fz = force
+    rx, ry, rz = jacp
+    a, b, c = dofs
+    elbow = rx[c] * fx + ry[c] * fy + rz[c] * fz
+    return rx[a] * fx + ry[a] * fy + rz[a] * fz, rx[b] * fx + ry[b] * fy + rz[b] * fz - elbow, elbow

@@ -159,10 +159,11 @@ class SkillGuidance(_TransferPolicy):
         self.tank = self.config.energy_tank_j
         self.active = False
         self.novice_prob = 0.0
-        self.reference = np.zeros(3)
-        self.voluntary = np.zeros(3)
-        self.voluntary_alpha = 1.0 - np.exp(
-            -2 * np.pi * self.config.voluntary_cutoff_hz * self.sim_dt
+        # the servo state on Python floats (the 1 kHz path): reference r and v_vol, (3,)
+        self.reference = [0.0, 0.0, 0.0]
+        self.voluntary = [0.0, 0.0, 0.0]
+        self.voluntary_alpha = float(
+            1.0 - np.exp(-2 * np.pi * self.config.voluntary_cutoff_hz * self.sim_dt)
         )
 
     def command(self, observation: Observation) -> ServoCommand:
@@ -172,36 +173,46 @@ class SkillGuidance(_TransferPolicy):
         due = (observation.index - self.min_samples + 1) % self.config.update_every == 0
         if due or not self.active:
             enhanced, self.novice_prob, deviation = self._enhance(history)
-            self.reference = enhanced[-1].copy()
+            self.reference = enhanced[-1].tolist()
             self.active = True
             point = enhanced[-1]
         else:
             deviation = self.status.deviation_m
             point = self.status.enhanced
-        self.status = GuidanceStatus(self.reference.copy(), point, self.novice_prob, deviation)
+        self.status = GuidanceStatus(np.array(self.reference), point, self.novice_prob, deviation)
         return ForceCommand(np.zeros(3))
 
-    def servo_force(self, encoder: np.ndarray, velocity: np.ndarray, t: float) -> np.ndarray:
-        if not self.active:
-            return np.zeros(3)
-        self.voluntary += self.voluntary_alpha * (velocity - self.voluntary)
-        self.reference += self.voluntary * self.sim_dt
-        force = self.damping * (self.voluntary - velocity)
-        if self.has_spring:  # K_s = 0 by default: no spring term on the 1 kHz path
-            force += self.stiffness * (self.reference - encoder)
-        return self._passive(self.novice_prob * force, velocity)
+    scalar_servo = True
 
-    def _passive(self, force: np.ndarray, velocity: np.ndarray) -> np.ndarray:
-        """``force`` limited by the energy tank; updates the tank."""
-        power = float(force @ velocity)
+    def servo_force(self, encoder: tuple, velocity: tuple, t: float) -> tuple:
+        if not self.active:
+            return (0.0, 0.0, 0.0)
+        alpha, dt, damping = self.voluntary_alpha, self.sim_dt, self.damping
+        voluntary = [u + alpha * (v - u) for u, v in zip(self.voluntary, velocity, strict=True)]
+        self.voluntary = voluntary
+        self.reference = [r + u * dt for r, u in zip(self.reference, voluntary, strict=True)]
+        force = [damping * (u - v) for u, v in zip(voluntary, velocity, strict=True)]
+        if self.has_spring:  # K_s = 0 by default: no spring term on the 1 kHz path
+            force = [
+                f + k * (r - x)
+                for f, k, r, x in zip(force, self.stiffness, self.reference, encoder, strict=True)
+            ]
+        return self._passive([self.novice_prob * f for f in force], velocity)
+
+    def _passive(self, force: list[float], velocity: tuple) -> tuple:
+        """``force`` (3 floats, N) limited by the energy tank; updates the tank."""
+        fx, fy, fz = force
+        vx, vy, vz = velocity
+        power = fx * vx + fy * vy + fz * vz
         if power * self.sim_dt > self.tank:
-            speed2 = float(velocity @ velocity)
+            speed2 = vx * vx + vy * vy + vz * vz
             allowed = self.tank / self.sim_dt
             if speed2 > 1e-300:  # power > 0 means speed2 > 0 unless it underflowed
-                force = force - (power - allowed) / speed2 * velocity
+                cut = (power - allowed) / speed2
+                fx, fy, fz = fx - cut * vx, fy - cut * vy, fz - cut * vz
                 power = allowed
         self.tank = min(self.config.energy_tank_j, max(0.0, self.tank - power * self.sim_dt))
-        return force
+        return fx, fy, fz
 
 
 class DampingGuidance(GuidancePolicy):
@@ -251,27 +262,24 @@ class TremorCanceller(GuidancePolicy):
     def reset(self, session: Session) -> None:
         super().reset(session)
         self.dt = session.config.sim.sim_dt
-        self.coefficients = bandpass_coefficients(*self.config.canceller_band_hz, self.dt)
-        self.inputs = np.zeros((2, 3))  # x[n-1], x[n-2]
-        self.outputs = np.zeros((2, 3))  # y[n-1], y[n-2]
-        self.started = False
+        self.coefficients = bandpass_coefficients(*self.config.canceller_band_hz, self.dt).tolist()
+        # per axis, on Python floats (the 1 kHz path): x[n-1], x[n-2], y[n-1], y[n-2]
+        self.memory: list[tuple[float, float, float, float]] | None = None
 
-    def servo_force(self, encoder: np.ndarray, velocity: np.ndarray, t: float) -> np.ndarray:
-        if not self.started:  # start the filter at rest on the current position
-            self.inputs[:] = encoder
-            self.started = True
+    scalar_servo = True
+
+    def servo_force(self, encoder: tuple, velocity: tuple, t: float) -> tuple:
+        if self.memory is None:  # start the filter at rest on the current position
+            self.memory = [(x, x, 0.0, 0.0) for x in encoder]
         b0, b1, b2, a1, a2 = self.coefficients
-        band = (
-            b0 * encoder
-            + b1 * self.inputs[0]
-            + b2 * self.inputs[1]
-            - a1 * self.outputs[0]
-            - a2 * self.outputs[1]
-        )
-        band_velocity = (band - self.outputs[0]) / self.dt
-        self.inputs[1], self.inputs[0] = self.inputs[0], encoder
-        self.outputs[1], self.outputs[0] = self.outputs[0], band
-        return -self.config.damping_ns_m * band_velocity
+        damping, dt = self.config.damping_ns_m, self.dt
+        memory, force = [], []
+        for x, (x1, x2, y1, y2) in zip(encoder, self.memory, strict=True):
+            band = b0 * x + b1 * x1 + b2 * x2 - a1 * y1 - a2 * y2
+            force.append(-damping * ((band - y1) / dt))  # against the band's velocity
+            memory.append((x, x1, band, y1))
+        self.memory = memory
+        return tuple(force)
 
 
 def closest_point(path: np.ndarray, position: np.ndarray) -> np.ndarray:
@@ -344,7 +352,7 @@ class ScaledGuidance(GuidancePolicy):
         self.inner = inner
         self.config = config or GuidanceConfig()
         self.gain = gain
-        self.servo_rate = inner.servo_rate
+        self.servo_rate, self.scalar_servo = inner.servo_rate, inner.scalar_servo
         self.name = f"{self.prefix}:{inner.name}"
 
     def reset(self, session: Session) -> None:
@@ -359,9 +367,11 @@ class ScaledGuidance(GuidancePolicy):
         self.status = self.inner.status
         return scaled(command, self.gain)
 
-    def servo_force(self, encoder: np.ndarray, velocity: np.ndarray, t: float) -> np.ndarray:
+    def servo_force(self, encoder, velocity, t: float):
         force = self.inner.servo_force(encoder, velocity, t)
-        return force if self.gain == 1.0 else self.gain * force  # 1 kHz: no product at 1
+        if self.gain == 1.0:  # 1 kHz: no product at 1
+            return force
+        return tuple(self.gain * f for f in force) if self.scalar_servo else self.gain * force
 
 
 class FadingGuidance(ScaledGuidance):

@@ -178,6 +178,9 @@ class GuidancePolicy:
 
     name = "base"
     servo_rate = False
+    #: True: :meth:`servo_force` takes the encoder and velocity as tuples of three floats and
+    #: returns one (no numpy on the 1 kHz path; the built-in servo-rate policies do this)
+    scalar_servo = False
     #: what the policy did at the last sample (None: no guidance yet); recorded in the trace
     status: GuidanceStatus | None = None
     #: the scale of the policy's output in this trial, in [0, 1] (what a course records)

@@ -33,6 +33,7 @@ from skillsim.device import (
     SimConfig,
     as_slice,
     load_spec,
+    motor_torques,
 )
 from skillsim.policy import (
     GUIDANCE,
@@ -307,20 +308,68 @@ class Session:
 
     def _step_guided(self, i: int, command: ServoCommand, hand: np.ndarray) -> None:
         """One sample period with the servo evaluating ``command`` at every physics step; the
-        mean applied force and the net energy fed into the stylus go into the trace."""
+        mean applied force and the net energy fed into the stylus go into the trace.
+
+        The servo runs on Python floats, not numpy 3-vectors (a numpy call costs more than the
+        arithmetic on three numbers); its arithmetic is that of :meth:`Device.sense` and
+        :meth:`Device.apply_force`, which remain the reference (``tests/test_session.py``)."""
         self._device_active = True
-        m, d, hand_ctrl = self.model, self.data, self._hand_ctrl
+        m, d, device = self.model, self.data, self.device
         steps, sim_dt = self.config.sim.steps_per_sample, self.config.sim.sim_dt
-        total = np.zeros(3)
-        energy = 0.0
+        policy = self.policy if self.policy.servo_rate else None
+        as_floats = policy is not None and policy.scalar_servo
+        noise = device.encoder_noise(steps).tolist()
+        hand_rows = hand.tolist()
+        tip, jacp, site, dofs = device.tip_xpos, device.jacp, device.tip_id, device.joint_dofs
+        m0, m1, m2 = device.motor_ids
+        ctrl, hand_ctrl = d.ctrl, self._hand_ctrl
+        resolution = device.config.encoder_resolution_m
+        alpha, limit = device.velocity_alpha, device.config.max_force_n
+        last = device.last_encoder
+        lx, ly, lz = (0.0, 0.0, 0.0) if last is None else last.tolist()
+        vx, vy, vz = device.velocity.tolist()
+        started = last is not None
+        tx = ty = tz = energy = 0.0
+        peak = self._peak
         try:
+            kx, ky, kz, rx, ry, rz, bx, by, bz, ox, oy, oz = servo_law(command)
             for k in range(steps):
                 mujoco.mj_step1(m, d)  # positions and velocities of this step, fresh
-                applied = self.device.apply_force(self._servo(command, d.time))
-                total += applied
-                energy += float(applied @ self.device.velocity) * sim_dt
-                self._peak = max(self._peak, math.sqrt(float(applied @ applied)))
-                hand_ctrl[:] = hand[k]
+                ex, ey, ez = tip.tolist()
+                if resolution > 0:  # the encoder: quantised, plus white noise
+                    ex, ey, ez = (
+                        round(ex / resolution) * resolution,
+                        round(ey / resolution) * resolution,
+                        round(ez / resolution) * resolution,
+                    )
+                nx, ny, nz = noise[k]
+                ex, ey, ez = ex + nx, ey + ny, ez + nz
+                if started:  # differentiated over the step and low-passed
+                    vx = vx + alpha * ((ex - lx) / sim_dt - vx)
+                    vy = vy + alpha * ((ey - ly) / sim_dt - vy)
+                    vz = vz + alpha * ((ez - lz) / sim_dt - vz)
+                else:
+                    vx = vy = vz = 0.0
+                    started = True
+                lx, ly, lz = ex, ey, ez
+                fx = kx * (rx - ex) - bx * vx + ox
+                fy = ky * (ry - ey) - by * vy + oy
+                fz = kz * (rz - ez) - bz * vz + oz
+                if policy is not None:
+                    px, py, pz = self._servo_force(policy, as_floats, ex, ey, ez, vx, vy, vz)
+                    fx, fy, fz = fx + px, fy + py, fz + pz
+                size = math.sqrt(fx * fx + fy * fy + fz * fz)
+                if not math.isfinite(size):
+                    raise FloatingPointError(f"non-finite device force command {[fx, fy, fz]}")
+                if size > limit:  # saturated, direction kept
+                    scale = limit / size
+                    fx, fy, fz, size = fx * scale, fy * scale, fz * scale, limit
+                mujoco.mj_jacSite(m, d, jacp, None, site)
+                ctrl[m0], ctrl[m1], ctrl[m2] = motor_torques(jacp.tolist(), dofs, (fx, fy, fz))
+                tx, ty, tz = tx + fx, ty + fy, tz + fz
+                energy += (fx * vx + fy * vy + fz * vz) * sim_dt
+                peak = max(peak, size)
+                hand_ctrl[:] = hand_rows[k]
                 mujoco.mj_step2(m, d)
         except FloatingPointError as exc:
             raise self._diverged(i, str(exc)) from None
@@ -328,8 +377,31 @@ class Session:
             if not self._user_policy:
                 raise
             raise self._policy_failed(i, exc) from exc
-        self.trace.device_force[i] = total / steps
+        finally:
+            last = np.array([lx, ly, lz]) if started else None
+            device.continue_servo(last, np.array([vx, vy, vz]))
+            self._peak = peak
+        self.trace.device_force[i] = (tx / steps, ty / steps, tz / steps)
         self.trace.device_energy[i] = energy
+
+    def _servo_force(
+        self,
+        policy: GuidancePolicy,
+        as_floats: bool,
+        ex: float,
+        ey: float,
+        ez: float,
+        vx: float,
+        vy: float,
+        vz: float,
+    ) -> tuple:
+        """The policy's servo-rate force (3 floats, N) at encoder (ex, ey, ez) m and velocity
+        (vx, vy, vz) m/s; a policy that is not ``scalar_servo`` gets and returns arrays."""
+        t = self.data.time
+        if as_floats:
+            return policy.servo_force((ex, ey, ez), (vx, vy, vz), t)
+        force = policy.servo_force(np.array([ex, ey, ez]), np.array([vx, vy, vz]), t)
+        return np.asarray(force, dtype=float).tolist()
 
     def _check_energy(self, i: int) -> None:
         """The growing-energy guard: the net energy fed in over the last ``ENERGY_WINDOW_S``."""
@@ -393,19 +465,17 @@ class Session:
             self.finish(count),
         )
 
-    def _servo(self, command: ServoCommand, t: float) -> np.ndarray:
-        """The servo law at one physics step: command evaluated on the encoder, (3,) N."""
-        encoder = self.device.sense()
-        velocity = self.device.velocity
-        if isinstance(command, ImpedanceCommand):
-            force = command.stiffness * (command.reference - encoder) - command.damping * velocity
-            if command.force is not None:
-                force = force + command.force
-        else:
-            force = np.asarray(command.force, dtype=float)
-        if self.policy.servo_rate:
-            force = force + self.policy.servo_force(encoder, velocity, t)
-        return force
+
+def servo_law(command: ServoCommand) -> tuple[float, ...]:
+    """``command`` as the servo's 12 floats: stiffness (3) N/m, reference (3) m, damping (3)
+    N s/m and feed-forward force (3) N of F = K (reference - x_enc) - B v_enc + force (a
+    :class:`ForceCommand` is its force with K = B = 0)."""
+    if isinstance(command, ImpedanceCommand):
+        force = (0.0, 0.0, 0.0) if command.force is None else command.force
+        parts = (command.stiffness, command.reference, command.damping, force)
+    else:
+        parts = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), command.force)
+    return tuple(float(x) for part in parts for x in np.broadcast_to(np.asarray(part, float), 3))
 
 
 def run(config: SessionConfig, progress: Callable[[int, int], None] | None = None) -> Trace:

@@ -119,9 +119,9 @@ class _TransferPolicy(GuidancePolicy):
         recent = history[-self.window :]
         if len(recent) < self.window:  # mirror the motion so far back in time
             recent = np.pad(recent, ((self.window - len(recent), 0), (0, 0)), mode="symmetric")
-        result = self.transfer(recent)
-        deviation, _ = metrics.deviation(result.enhanced, recent)
-        return result.enhanced, 1.0 - result.expert_before, deviation
+        enhanced, expert_before = self.transfer.guide(recent)
+        deviation, _ = metrics.deviation(enhanced, recent)
+        return enhanced, 1.0 - expert_before, deviation
 
 
 class PaperGuidance(_TransferPolicy):

@@ -202,6 +202,13 @@ class Transfer:
         """Enhance a checked trainee window (T, 3) m: the method itself."""
         raise NotImplementedError
 
+    def guide(self, trainee: np.ndarray) -> tuple[np.ndarray, float]:
+        """What a guidance policy needs of a checked trainee window (T, 3) m: C (T, 3) m and
+        SkillNet's P(expert) of N (the figures of :meth:`enhance`, without those it does not
+        need)."""
+        result = self.enhance(trainee)
+        return result.enhanced, result.expert_before
+
 
 class PaperTransfer(Transfer):
     """The paper's method, exactly (Sec. II-B): C = N, then ``iterations`` gradient steps on
@@ -210,18 +217,30 @@ class PaperTransfer(Transfer):
     config: PaperTransferConfig
 
     def enhance(self, trainee: np.ndarray) -> TransferResult:
+        enhanced, expert_before = self.guide(trainee)
+        return TransferResult(
+            enhanced=enhanced,
+            expert_before=expert_before,
+            expert_after=self.expert_probability(enhanced),
+            iterations=self.config.iterations,
+            stop_reason=STOP_ITERATIONS,
+        )
+
+    def guide(self, trainee: np.ndarray) -> tuple[np.ndarray, float]:
+        """C after the gradient steps and P(expert) of N; C is not judged again."""
         cfg = self.config
         target = _as_batch(trainee)
-        with torch.no_grad():
-            start = self.model(target)
         current = target.clone()
+        start = None  # the first step's forward pass is N's (C = N)
         for _ in range(cfg.iterations):
             current.requires_grad_(True)
             out = self.model(current)
+            if start is None:
+                start = out
             if cfg.intention == "trajectory":
                 intention = _frobenius(current - target)
             else:
-                intention = _frobenius(out.latent - start.latent)
+                intention = _frobenius(out.latent - start.latent.detach())
             loss = cfg.alpha * intention + cfg.beta * self.skill_loss(out.features)
             (gradient,) = torch.autograd.grad(loss, current)
             current = (current - cfg.step * gradient).detach()
@@ -231,13 +250,7 @@ class PaperTransfer(Transfer):
                 "the paper transfer produced a non-finite window (the step is too large for "
                 "these units: lower PaperTransferConfig.step)"
             )
-        return TransferResult(
-            enhanced=enhanced,
-            expert_before=float(start.probs[0, EXPERT]),
-            expert_after=self.expert_probability(enhanced),
-            iterations=cfg.iterations,
-            stop_reason=STOP_ITERATIONS,
-        )
+        return enhanced, float(start.probs[0, EXPERT])
 
 
 class SkillTransfer(Transfer):

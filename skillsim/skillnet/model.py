@@ -21,6 +21,7 @@ block 1: 4 filters, kernel 3, 'same'; block 2: 4 filters, kernel 3, 'same', plus
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 import torch
@@ -87,13 +88,24 @@ def fft_block(x: torch.Tensor, floor: float = 1e-9) -> torch.Tensor:
         (B, C, N), log10(|FFT| / N + floor).
     """
     n = x.shape[-1]
-    t = torch.linspace(-1.0, 1.0, n, dtype=x.dtype, device=x.device)
+    t, t_squares, window = _fft_constants(n, x.dtype, x.device)
     centred = x - x.mean(dim=-1, keepdim=True)
-    slope = (centred * t).sum(dim=-1, keepdim=True) / (t * t).sum()
+    slope = (centred * t).sum(dim=-1, keepdim=True) / t_squares
     detrended = centred - slope * t
-    window = torch.hann_window(n, periodic=False, dtype=x.dtype, device=x.device)
     magnitude = torch.fft.fft(detrended * window, dim=-1).abs() / n
     return torch.log10(magnitude + floor)
+
+
+@functools.cache
+def _fft_constants(
+    n: int, dtype: torch.dtype, device: torch.device
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """The FFT block's fixed tensors for windows of ``n`` samples: the time axis t in [-1, 1]
+    (n,), sum(t^2) and the Hann taper (n,). Built once (a guided run calls SkillNet thousands
+    of times)."""
+    t = torch.linspace(-1.0, 1.0, n, dtype=dtype, device=device)
+    window = torch.hann_window(n, periodic=False, dtype=dtype, device=device)
+    return t, (t * t).sum(), window
 
 
 def _block(in_channels: int, out_channels: int, stride: int = 1) -> nn.Sequential:

@@ -127,6 +127,9 @@ class Device:
         #: indices (q1, q2, q3 order)
         self.joint_dofs = tuple(model.joint(j).dofadr[0] for j in JOINTS)
         self.motor_ids = tuple(model.actuator(a).id for a in MOTORS)
+        assert isinstance(self._motors, slice), "the motors are declared one after the other"
+        #: the motors' slice of ``data.ctrl`` (3, N m)
+        self.motor_slice = self._motors
 
     # --- state -------------------------------------------------------------------------------
     def joint_angles(self) -> np.ndarray:

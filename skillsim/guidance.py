@@ -114,12 +114,36 @@ class _TransferPolicy(GuidancePolicy):
         self.window = window
         self.stiffness = np.asarray(getattr(config, self.stiffness_field), dtype=float)
 
+    #: the transfer of the window the next command needs, computed by a batch
+    #: (``skillsim.batch``) together with other trials' (None: the command computes it)
+    supplied: tuple[np.ndarray, float] | None = None
+
+    def transfers(self, observation: Observation) -> bool:
+        """Whether :meth:`command` transfers a window at ``observation``."""
+        raise NotImplementedError
+
+    def transfer_window(self, observation: Observation) -> np.ndarray | None:
+        """The window (T, 3) m that :meth:`command` will transfer at ``observation``, None if
+        it transfers none (a batch computes the transfers of many trials at once and
+        :meth:`supply` gives each its own)."""
+        return self._window(observation.encoder_history) if self.transfers(observation) else None
+
+    def supply(self, guided: tuple[np.ndarray, float]) -> None:
+        """Hand over ``transfer.guide`` of :meth:`transfer_window`, computed elsewhere."""
+        self.supplied = guided
+
+    def _window(self, history: np.ndarray) -> np.ndarray:
+        """The newest window (T, 3) of ``history``; shorter histories mirrored back in time."""
+        recent = history[-self.window :]
+        if len(recent) < self.window:
+            recent = np.pad(recent, ((self.window - len(recent), 0), (0, 0)), mode="symmetric")
+        return recent
+
     def _enhance(self, history: np.ndarray) -> tuple[np.ndarray, float, float]:
         """C (T, 3), eps and the max deviation (m) for the newest window of ``history``."""
-        recent = history[-self.window :]
-        if len(recent) < self.window:  # mirror the motion so far back in time
-            recent = np.pad(recent, ((self.window - len(recent), 0), (0, 0)), mode="symmetric")
-        enhanced, expert_before = self.transfer.guide(recent)
+        recent = self._window(history)
+        guided, self.supplied = self.supplied, None
+        enhanced, expert_before = guided if guided is not None else self.transfer.guide(recent)
         deviation, _ = metrics.deviation(enhanced, recent)
         return enhanced, 1.0 - expert_before, deviation
 
@@ -129,11 +153,13 @@ class PaperGuidance(_TransferPolicy):
 
     name = "paper"
 
+    def transfers(self, observation: Observation) -> bool:
+        return len(observation.encoder_history) >= self.window
+
     def command(self, observation: Observation) -> ServoCommand:
-        history = observation.encoder_history
-        if len(history) < self.window:
+        if not self.transfers(observation):
             return ForceCommand(np.zeros(3))
-        enhanced, eps, deviation = self._enhance(history)
+        enhanced, eps, deviation = self._enhance(observation.encoder_history)
         reference = predict(enhanced, self.config)
         self.status = GuidanceStatus(reference, enhanced[-1], eps, deviation)
         return ImpedanceCommand(
@@ -166,12 +192,17 @@ class SkillGuidance(_TransferPolicy):
             1.0 - np.exp(-2 * np.pi * self.config.voluntary_cutoff_hz * self.sim_dt)
         )
 
+    def transfers(self, observation: Observation) -> bool:
+        if len(observation.encoder_history) < self.min_samples:
+            return False
+        due = (observation.index - self.min_samples + 1) % self.config.update_every == 0
+        return due or not self.active
+
     def command(self, observation: Observation) -> ServoCommand:
         history = observation.encoder_history
         if len(history) < self.min_samples:
             return ForceCommand(np.zeros(3))
-        due = (observation.index - self.min_samples + 1) % self.config.update_every == 0
-        if due or not self.active:
+        if self.transfers(observation):
             enhanced, self.novice_prob, deviation = self._enhance(history)
             self.reference = enhanced[-1].tolist()
             self.active = True
@@ -361,6 +392,17 @@ class ScaledGuidance(GuidancePolicy):
 
     def begin_trial(self, trial: PracticeTrial) -> None:
         self.inner.begin_trial(trial)  # a wrapped policy that adapts keeps adapting
+
+    def transfer_window(self, observation: Observation) -> np.ndarray | None:
+        return self.inner.transfer_window(observation)
+
+    def supply(self, guided: tuple[np.ndarray, float]) -> None:
+        self.inner.supply(guided)
+
+    @property
+    def transfer(self):
+        """The wrapped policy's skill transfer (None if it runs none)."""
+        return getattr(self.inner, "transfer", None)
 
     def command(self, observation: Observation) -> ServoCommand:
         command = self.inner.command(observation)

@@ -197,6 +197,17 @@ class GuidancePolicy:
         """The servo command until the next sample."""
         return ForceCommand(np.zeros(3))
 
+    def transfer_window(self, observation: Observation) -> np.ndarray | None:
+        """The window (T, 3) m that :meth:`command` will run a skill transfer on at
+        ``observation``, or None. Policies that transfer override it and :meth:`supply` (and
+        have a ``transfer``, ``skillsim.transfer.Transfer``), so that a batch of trials
+        (``skillsim.batch``) runs the transfers due at one sample in one call."""
+        return None
+
+    def supply(self, guided: tuple[np.ndarray, float]) -> None:
+        """Take the transfer of :meth:`transfer_window` (C (T, 3) m and P(expert) of N)."""
+        raise NotImplementedError(f"guidance {self.name!r} runs no skill transfer")
+
     def servo_force(self, encoder: np.ndarray, velocity: np.ndarray, t: float) -> np.ndarray:
         """Extra tip force (3,) N at each physics step, from the encoder (3,) m, its filtered
         velocity (3,) m/s and the time t s."""

@@ -176,7 +176,9 @@ class Session:
         self.device.place_tip(self.targets[0])
         hand = as_slice([self.model.actuator(a).id for a in trainee.HAND_ACTUATORS])
         assert isinstance(hand, slice), "the hand actuators are added one after the other"
-        #: views of the hand actuators' ctrl and force, written at every physics step
+        #: the hand actuators' slice of ``data.ctrl``, and views of their ctrl and force,
+        #: written at every physics step
+        self.hand_slice = hand
         self._hand_ctrl = self.data.ctrl[hand]
         self._hand_force = self.data.actuator_force[hand]
         self.trainee = trainee.Trainee(
@@ -278,13 +280,28 @@ class Session:
     def advance(self, i: int, command: ServoCommand) -> None:
         """Step the physics through sample period ``i`` under ``command`` (evaluated by the
         servo at every physics step); raises :class:`SimulationDiverged` if the loop failed."""
-        self._record_guidance(i)
-        hand = self.trainee.hand_commands(i, self.trace.true[i])
-        idle = isinstance(command, ForceCommand) and not command.force.any()
-        if idle and not self.policy.servo_rate:
-            self._step_unguided(hand)
-        else:
+        hand = self.begin_period(i)
+        guided = self.guides(command)
+        if guided:
             self._step_guided(i, command, hand)
+        else:
+            self._step_unguided(hand)
+        self.end_period(i, guided)
+
+    def guides(self, command: ServoCommand) -> bool:
+        """Whether the device acts in a period under ``command`` (else only the hand moves)."""
+        idle = isinstance(command, ForceCommand) and not command.force.any()
+        return not idle or self.policy.servo_rate
+
+    def begin_period(self, i: int) -> np.ndarray:
+        """Record what the policy did at sample ``i``; the hand's commands for the period,
+        (steps, 3) m."""
+        self._record_guidance(i)
+        return self.trainee.hand_commands(i, self.trace.true[i])
+
+    def end_period(self, i: int, guided: bool) -> None:
+        """The guards after sample period ``i`` (the energy guard if the device acted)."""
+        if guided:
             self._check_energy(i)
         self._check_state(i)
 

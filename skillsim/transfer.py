@@ -39,6 +39,7 @@ Windows are (T, 3) positions in metres at 30 Hz, T = SkillNet's window (600).
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 import math
 import typing
 
@@ -48,7 +49,7 @@ import torch
 from skillsim import metrics
 from skillsim.config import SkillsimError, bounded, check_bounds
 from skillsim.skillnet.data import DataError, check_positions
-from skillsim.skillnet.model import EXPERT, SkillNet
+from skillsim.skillnet.model import EXPERT, SkillNet, rowwise_expert_prob
 
 
 @dataclasses.dataclass(frozen=True)
@@ -153,6 +154,15 @@ def _as_batch(window: np.ndarray | torch.Tensor) -> torch.Tensor:
     return torch.as_tensor(np.asarray(window).T[None], dtype=torch.float32)
 
 
+def _fingerprint(model: SkillNet) -> str:
+    """A digest of ``model``'s architecture and weights."""
+    digest = hashlib.sha256(repr(model.config).encode())
+    for name, tensor in model.state_dict().items():
+        digest.update(name.encode())
+        digest.update(tensor.detach().cpu().numpy().tobytes())
+    return digest.hexdigest()
+
+
 def _frobenius(x: torch.Tensor) -> torch.Tensor:
     """||x||, with the subgradient 0 at x = 0."""
     return torch.linalg.vector_norm(x.flatten())
@@ -182,11 +192,24 @@ class Transfer:
         self.mentor_expert = float(out.expert_prob[0])
         self.mentor_tremor = metrics.tremor_energy(self.mentor, self.rate_hz)
         self.mentor_noise = metrics.noise_energy(self.mentor, self.rate_hz)
+        #: equal for two transfers that give the same results (method, config, SkillNet's
+        #: weights, mentor): a batch runs their windows in one call
+        self.batch_key = (type(self), config, _fingerprint(self.model), self.mentor.tobytes())
 
     def expert_probability(self, window: np.ndarray) -> float:
         """SkillNet's P(expert) of one window (T, 3) m."""
         with torch.no_grad():
             return float(self.model(_as_batch(window)).probs[0, EXPERT])
+
+    def expert_probabilities(self, windows: np.ndarray) -> np.ndarray:
+        """SkillNet's P(expert) (B,) of windows (B, T, 3) m, each exactly as
+        :meth:`expert_probability` gives it (``rowwise_expert_prob``)."""
+        batch = torch.as_tensor(np.asarray(windows).transpose(0, 2, 1), dtype=torch.float32)
+        return rowwise_expert_prob(self.model, batch).double().numpy()
+
+    def guide_batch(self, trainees: np.ndarray) -> list[tuple[np.ndarray, float]]:
+        """:meth:`guide` of every checked trainee window in ``trainees`` (B, T, 3) m."""
+        return [self.guide(trainee) for trainee in trainees]
 
     def skill_loss(self, features: tuple[torch.Tensor, ...]) -> torch.Tensor:
         """L_skill: sum of Frobenius distances between the mentor's and ``features``' Grams."""
@@ -250,7 +273,7 @@ class PaperTransfer(Transfer):
                 "the paper transfer produced a non-finite window (the step is too large for "
                 "these units: lower PaperTransferConfig.step)"
             )
-        return enhanced, float(start.probs[0, EXPERT])
+        return enhanced, float(start.probs[0, EXPERT].detach())
 
 
 class SkillTransfer(Transfer):
@@ -260,51 +283,77 @@ class SkillTransfer(Transfer):
     config: SkillTransferConfig
 
     def enhance(self, trainee: np.ndarray) -> TransferResult:
-        cfg = self.config
-        trainee_mm = 1e3 * trainee
-        jerk_trainee = float(np.sum(np.diff(trainee_mm, 3, axis=0) ** 2))
-        if jerk_trainee <= 0:  # a polynomial of degree < 3: nothing to smooth
-            jerk_trainee = 1.0
-        step = jerk_trainee / (2 * _JERK_LIPSCHITZ)  # 1 / Lipschitz constant of J's gradient
+        return self.enhance_batch(trainee[None])[0]
+
+    def guide_batch(self, trainees: np.ndarray) -> list[tuple[np.ndarray, float]]:
+        return [(r.enhanced, r.expert_before) for r in self.enhance_batch(trainees)]
+
+    def enhance_batch(self, trainees: np.ndarray) -> list[TransferResult]:
+        """Enhance checked trainee windows (B, T, 3) m together: every window descends on its
+        own bounds and stops on its own, each with the result it has alone (the arithmetic
+        is elementwise; the per-window sums and SkillNet run window by window)."""
+        cfg, count = self.config, len(trainees)
+        trainee_mm = 1e3 * trainees
+        jerk = np.array([float(np.sum(np.diff(w, 3, axis=0) ** 2)) for w in trainee_mm])
+        jerk[jerk <= 0] = 1.0  # a polynomial of degree < 3: nothing to smooth
+        step = jerk / (2 * _JERK_LIPSCHITZ)  # 1 / Lipschitz constant of J's gradient
         skill_scale = None
         if cfg.skill_weight > 0:
             with torch.no_grad():
-                features = self.model(_as_batch(trainee)).features
-            skill_scale = float(self.skill_loss(features)) or 1.0
-        tremor_goal = min(metrics.tremor_energy(trainee, self.rate_hz), self.mentor_tremor)
-        noise_goal = min(metrics.noise_energy(trainee, self.rate_hz), self.mentor_noise)
-        expert_before = self.expert_probability(trainee)
+                losses = [self.skill_loss(self.model(_as_batch(w)).features) for w in trainees]
+            skill_scale = np.array([float(loss) or 1.0 for loss in losses])
+        rate = self.rate_hz
+        tremor_goal = [min(metrics.tremor_energy(w, rate), self.mentor_tremor) for w in trainees]
+        noise_goal = [min(metrics.noise_energy(w, rate), self.mentor_noise) for w in trainees]
+        expert_before = self.expert_probabilities(trainees)
         current = trainee_mm.copy()
-        expert_now, reason, iteration, bound_mm = expert_before, STOP_BOUND, 0, 0.0
+        expert_now = expert_before.copy()
+        reasons, iterations = [STOP_BOUND] * count, np.zeros(count, dtype=int)
+        bounds = np.zeros(count)
+        active = np.arange(count)  # the windows still descending
+        iteration = 0
         for bound_mm in 1e3 * deviation_schedule(cfg):
+            x, centre = current[active], trainee_mm[active]
+            window_jerk, window_step = jerk[active, None, None], step[active, None, None]
             for _ in range(cfg.steps_per_bound):
-                gradient = _jerk_gradient(current) / jerk_trainee
+                gradient = _jerk_gradient(x) / window_jerk
                 if skill_scale is not None:
-                    gradient += cfg.skill_weight * self._skill_gradient(current) / skill_scale
-                current = _project(current - step * gradient, trainee_mm, bound_mm)
+                    skill = np.array([self._skill_gradient(w) for w in x])
+                    gradient += cfg.skill_weight * skill / skill_scale[active, None, None]
+                x = _project(x - window_step * gradient, centre, bound_mm)
                 iteration += 1
                 if iteration == cfg.max_iterations:
                     break
-            enhanced = 1e-3 * current
-            expert_now = self.expert_probability(enhanced)
-            if (
-                metrics.skill_enhancement(expert_before, expert_now) >= cfg.target_gain_pct
-                and metrics.tremor_energy(enhanced, self.rate_hz) <= tremor_goal
-                and metrics.noise_energy(enhanced, self.rate_hz) <= noise_goal
-            ):
-                reason = STOP_TARGET
+            current[active], bounds[active], iterations[active] = x, bound_mm, iteration
+            enhanced = 1e-3 * x
+            expert_now[active] = self.expert_probabilities(enhanced)
+            still = []
+            for k, window in zip(active, enhanced, strict=True):
+                if (
+                    metrics.skill_enhancement(expert_before[k], expert_now[k])
+                    >= cfg.target_gain_pct
+                    and metrics.tremor_energy(window, rate) <= tremor_goal[k]
+                    and metrics.noise_energy(window, rate) <= noise_goal[k]
+                ):
+                    reasons[k] = STOP_TARGET
+                elif iteration == cfg.max_iterations:
+                    reasons[k] = STOP_CAP
+                else:
+                    still.append(k)
+            active = np.array(still, dtype=int)
+            if not active.size:
                 break
-            if iteration == cfg.max_iterations:
-                reason = STOP_CAP
-                break
-        return TransferResult(
-            enhanced=1e-3 * current,
-            expert_before=expert_before,
-            expert_after=expert_now,
-            iterations=iteration,
-            stop_reason=reason,
-            bound_m=1e-3 * bound_mm,
-        )
+        return [
+            TransferResult(
+                enhanced=1e-3 * current[k],
+                expert_before=float(expert_before[k]),
+                expert_after=float(expert_now[k]),
+                iterations=int(iterations[k]),
+                stop_reason=reasons[k],
+                bound_m=1e-3 * float(bounds[k]),
+            )
+            for k in range(count)
+        ]
 
     def _skill_gradient(self, current_mm: np.ndarray) -> np.ndarray:
         """d L_skill / d C (T, 3), C in mm."""
@@ -336,18 +385,20 @@ def deviation_schedule(config: SkillTransferConfig) -> np.ndarray:
 
 
 def _jerk_gradient(x: np.ndarray) -> np.ndarray:
-    """Gradient (T, 3) of ||D3 x||^2 along axis 0: 2 D3^T D3 x."""
-    jerk = np.diff(x, 3, axis=0)
+    """Gradient (..., T, 3) of ||D3 x||^2 along the time axis -2: 2 D3^T D3 x."""
+    jerk = np.diff(x, 3, axis=-2)
     out = np.zeros_like(x)
+    length = jerk.shape[-2]
     for offset, coefficient in enumerate((-1.0, 3.0, -3.0, 1.0)):
-        out[offset : offset + len(jerk)] += coefficient * jerk
+        out[..., offset : offset + length, :] += coefficient * jerk
     return 2.0 * out
 
 
 def _project(x: np.ndarray, centre: np.ndarray, radius: float) -> np.ndarray:
-    """``x`` (T, 3) with every row moved into the ball of ``radius`` around ``centre``'s row."""
+    """``x`` (..., T, 3) with every point moved into the ball of ``radius`` around
+    ``centre``'s point."""
     delta = x - centre
-    norm = np.linalg.norm(delta, axis=1, keepdims=True)
+    norm = np.linalg.norm(delta, axis=-1, keepdims=True)
     scale = np.minimum(1.0, radius / np.maximum(norm, 1e-300))
     return centre + delta * scale
 

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+from collections.abc import Callable
 
 import numpy as np
 import torch
@@ -152,6 +153,28 @@ class SkillNet(nn.Module):
             features=(f1, f2, f3),
             spectrum=spectrum,
         )
+
+
+def rowwise_expert_prob(model: SkillNet, x: torch.Tensor) -> torch.Tensor:
+    """P(expert) (B,) of windows ``x`` (B, 3, N) m in eval mode, each row bit for bit what
+    ``model(x[k:k + 1])`` gives: the float32 results of the FFT block's reductions, the
+    convolutions and the dense layers depend on the batch size they run at (their kernels
+    block the batch), so those run row by row; BatchNorm, ReLU and softmax are elementwise
+    and run batched."""
+
+    def rows(layer: Callable[[torch.Tensor], torch.Tensor], h: torch.Tensor) -> torch.Tensor:
+        return torch.cat([layer(h[k : k + 1]) for k in range(len(h))])
+
+    def block(layers: nn.Sequential, h: torch.Tensor) -> torch.Tensor:
+        norm, conv, relu = layers
+        return relu(rows(conv, norm(h)))
+
+    with torch.no_grad():
+        spectrum = rows(lambda h: fft_block(h, model.config.log_floor_m), x)
+        f1 = block(model.block1, spectrum)
+        f3 = block(model.block3, block(model.block2, f1) + f1)
+        latent = torch.relu(rows(model.dense, f3.flatten(1)))
+        return torch.softmax(rows(model.head, latent), dim=-1)[:, EXPERT]
 
 
 def expert_probability(model: SkillNet, x: np.ndarray, batch: int = 512) -> np.ndarray:

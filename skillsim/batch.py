@@ -1,0 +1,281 @@
+"""Batched lock-step trials: N trials with the same number of samples stepped together.
+
+:class:`BatchSession` runs N :class:`~skillsim.session.Session` s (any scenarios, hands,
+seeds and policies, one time base) sample by sample:
+
+* the skill transfers that the policies need at a sample run in one call per transfer
+  method (``Transfer.guide_batch``; SkillNet judges each window as it would alone);
+* the sample period of every guided trial is stepped together: the encoder, its velocity
+  filter, the impedance law, the force saturation and tau = J^T F are numpy over (N, 3)
+  (servo-rate policies add their force trial by trial); MuJoCo steps each trial's own data;
+* a trial without guidance in a period moves its hand alone (``Session._step_unguided``).
+
+Every trial gives the trace it gives alone, bit for bit: the same random draws in the same
+order, and the same float operations (the arithmetic is elementwise; sums and SkillNet run
+per trial). ``tests/test_batch.py`` compares a batch with the trials run one by one.
+A trial that diverges, or whose policy fails, stops alone and the others go on.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from collections.abc import Callable, Sequence
+
+import mujoco
+import numpy as np
+
+from skillsim.policy import GuidancePolicy, Observation, ServoCommand
+from skillsim.session import Session, SessionConfig, SimulationDiverged, servo_law
+from skillsim.trace import Trace
+
+#: what a trial of a batch ends with: its trace, or the error that stopped it (which
+#: carries the samples before it)
+Outcome = Trace | SimulationDiverged
+
+
+class BatchInterrupted(KeyboardInterrupt):
+    """Ctrl-C or SIGTERM stopped :meth:`BatchSession.run`; ``outcomes`` holds each trial's
+    complete samples so far (or the error that had stopped it)."""
+
+    def __init__(self, message: str, outcomes: list[Outcome]) -> None:
+        super().__init__(message)
+        self.outcomes = outcomes
+
+
+class BatchSession:
+    """N trials of the haptic loop in lock-step, ready to :meth:`run`.
+
+    Args:
+        configs: what to simulate, one per trial; the same ``sim`` time base and number of
+            samples for all.
+        policies: the trials' guidance policies (default, or None for one: built from its
+            config, as :class:`Session` does).
+    """
+
+    def __init__(
+        self,
+        configs: Sequence[SessionConfig],
+        policies: Sequence[GuidancePolicy | None] | None = None,
+    ) -> None:
+        if not configs:
+            raise ValueError("a batch needs at least one trial")
+        first = configs[0]
+        for config in configs:
+            if config.sim != first.sim or config.n_samples != first.n_samples:
+                raise ValueError(
+                    "the trials of a batch share the time base and the number of samples: "
+                    f"{config.sim} and {config.n_samples} samples against {first.sim} and "
+                    f"{first.n_samples}"
+                )
+        policies = policies if policies is not None else [None] * len(configs)
+        self.sessions = [Session(c, p) for c, p in zip(configs, policies, strict=True)]
+
+    def run(self, progress: Callable[[int, int], None] | None = None) -> list[Outcome]:
+        """Simulate every trial; one outcome per trial, in order. ``progress(done, total)``
+        is called every 30 samples."""
+        sessions = self.sessions
+        n = sessions[0].config.n_samples
+        outcomes: list[Outcome | None] = [None] * len(sessions)
+        active = []
+        for k, session in enumerate(sessions):
+            try:
+                session.start()
+                active.append(k)
+            except SimulationDiverged as exc:
+                outcomes[k] = exc
+        done = 0
+        try:
+            for i in range(n):
+                active = self._sample(i, active, outcomes)
+                done = i + 1
+                if progress is not None and done % 30 == 0:
+                    progress(done, n)
+        except KeyboardInterrupt as exc:
+            for k in active:
+                outcomes[k] = sessions[k].finish(done)
+            raise BatchInterrupted(
+                f"interrupted at t = {done * sessions[0].config.sim.sample_dt:.3f} s; the "
+                f"{done} samples of each trial before it are kept",
+                outcomes,
+            ) from exc
+        if progress is not None:
+            progress(n, n)
+        for k in active:
+            outcomes[k] = sessions[k].finish()
+        return outcomes
+
+    def _sample(self, i: int, active: list[int], outcomes: list) -> list[int]:
+        """Observe, command and step sample period ``i`` of the ``active`` trials; a trial
+        that stops gets its error in ``outcomes``. Returns the trials still running."""
+        sessions = self.sessions
+        observations = {k: sessions[k].observe(i) for k in active}
+        commands = self._commands(active, observations, outcomes)
+        guided, hands = [], {}
+        for k in commands:
+            session = sessions[k]
+            hands[k] = session.begin_period(i)
+            if session.guides(commands[k]):
+                guided.append(k)
+            else:
+                session._step_unguided(hands[k])
+        if guided:
+            self._step_guided(i, guided, commands, hands, outcomes)
+        running = []
+        for k in commands:
+            if outcomes[k] is not None:
+                continue
+            try:
+                sessions[k].end_period(i, k in guided)
+                running.append(k)
+            except SimulationDiverged as exc:
+                outcomes[k] = exc
+        return running
+
+    def _commands(
+        self, active: list[int], observations: dict[int, Observation], outcomes: list
+    ) -> dict[int, ServoCommand]:
+        """Every active trial's command; the skill transfers due run batched first."""
+        sessions = self.sessions
+        requests: dict[object, list[tuple[int, np.ndarray]]] = defaultdict(list)
+        for k in active:
+            policy = sessions[k].policy
+            transfer = getattr(policy, "transfer", None)
+            window = None if transfer is None else policy.transfer_window(observations[k])
+            if window is not None:
+                requests[transfer.batch_key].append((k, window))
+        for items in requests.values():
+            transfer = sessions[items[0][0]].policy.transfer
+            try:
+                results = transfer.guide_batch(np.array([window for _, window in items]))
+            except FloatingPointError:  # a window that fails fails alone, in its command
+                continue
+            for (k, _), result in zip(items, results, strict=True):
+                sessions[k].policy.supply(result)
+        commands = {}
+        for k in active:
+            try:
+                commands[k] = sessions[k].policy_command(observations[k])
+            except SimulationDiverged as exc:
+                outcomes[k] = exc
+        return commands
+
+    def _step_guided(
+        self,
+        i: int,
+        members: list[int],
+        commands: dict[int, ServoCommand],
+        hands: dict[int, np.ndarray],
+        outcomes: list,
+    ) -> None:
+        """One sample period of the guided trials ``members`` together: the servo of
+        ``Session._step_guided`` on (G, 3) arrays, the same arithmetic elementwise."""
+        group = [self.sessions[k] for k in members]
+        devices = [s.device for s in group]
+        sim = group[0].config.sim
+        steps, sim_dt = sim.steps_per_sample, sim.sim_dt
+        size_g = len(group)
+        law = np.zeros((size_g, 12))
+        alive = np.ones(size_g, dtype=bool)
+        for j, k in enumerate(members):
+            try:
+                law[j] = servo_law(commands[k])
+            except Exception as exc:
+                self._fail(j, k, i, exc, alive, outcomes)
+        stiffness, reference, damping, offset = law[:, 0:3], law[:, 3:6], law[:, 6:9], law[:, 9:]
+        noise = np.stack([d.encoder_noise(steps) for d in devices], axis=1)  # (steps, G, 3)
+        resolution = np.array([d.config.encoder_resolution_m for d in devices])[:, None]
+        quantised = resolution > 0
+        unit = np.where(quantised, resolution, 1.0)
+        alpha = np.array([d.velocity_alpha for d in devices])[:, None]
+        limit = np.array([d.config.max_force_n for d in devices])
+        started = np.array([d.last_encoder is not None for d in devices])[:, None]
+        last = np.array(
+            [(0.0, 0.0, 0.0) if d.last_encoder is None else d.last_encoder for d in devices]
+        )
+        velocity = np.array([d.velocity for d in devices])
+        servo_rate = [
+            (j, s.policy, s.policy.scalar_servo) for j, s in enumerate(group) if s.policy.servo_rate
+        ]
+        # each trial's ctrl row: the motors' torques and the hand's command, written at once
+        motors, hand = devices[0].motor_slice, group[0].hand_slice
+        controls = np.zeros((steps, size_g, group[0].model.nu))
+        controls[:, :, hand] = np.stack([hands[k] for k in members], axis=1)
+        jacobians = np.zeros((size_g, 3, group[0].model.nv))
+        dofs = list(devices[0].joint_dofs)
+        trials = [
+            (j, s.model, s.data, d.tip_xpos, s.data.ctrl, jacobians[j], d.tip_id)
+            for j, (s, d) in enumerate(zip(group, devices, strict=True))
+        ]
+        live = [trial for trial, on in zip(trials, alive, strict=True) if on]
+        tip = np.zeros((size_g, 3))
+        total = np.zeros((size_g, 3))
+        energy = np.zeros(size_g)
+        peak = np.array([s._peak for s in group])
+        for step in range(steps):
+            for j, model, data, xpos, _, _, _ in live:
+                mujoco.mj_step1(model, data)
+                tip[j] = xpos
+            encoder = np.where(quantised, np.round(tip / unit) * unit, tip) + noise[step]
+            update = velocity + alpha * ((encoder - last) / sim_dt - velocity)
+            velocity = update if started.all() else np.where(started, update, 0.0)
+            started[:] = True
+            last = encoder
+            force = stiffness * (reference - encoder) - damping * velocity + offset
+            for j, policy, as_floats in servo_rate:
+                if alive[j]:
+                    try:
+                        force[j] += group[j]._servo_force(
+                            policy, as_floats, *encoder[j].tolist(), *velocity[j].tolist()
+                        )
+                    except Exception as exc:
+                        self._fail(j, members[j], i, exc, alive, outcomes)
+            size = np.sqrt(np.add.reduce(force * force, axis=1))
+            for j in np.flatnonzero(alive & ~np.isfinite(size)):
+                reason = f"non-finite device force command {force[j].tolist()}"
+                self._fail(j, members[j], i, FloatingPointError(reason), alive, outcomes)
+            over = size > limit
+            if over.any():  # saturated, direction kept
+                force[over] *= (limit[over] / size[over])[:, None]
+                size[over] = limit[over]
+            if not alive.all():
+                live = [trial for trial, on in zip(trials, alive, strict=True) if on]
+            for _, model, data, _, _, jacobian, site in live:
+                mujoco.mj_jacSite(model, data, jacobian, None, site)
+            # tau = J^T F as motor_torques does it: g = jacp^T F, then (g_yaw, g_sh - g_el, g_el)
+            columns = jacobians[:, :, dofs]
+            torques = (
+                columns[:, 0] * force[:, 0, None]
+                + columns[:, 1] * force[:, 1, None]
+                + columns[:, 2] * force[:, 2, None]
+            )
+            torques[:, 1] -= torques[:, 2]
+            controls[step, :, motors] = torques
+            total += force
+            energy += np.add.reduce(force * velocity, axis=1) * sim_dt
+            peak = np.maximum(peak, size)
+            rows = controls[step]
+            for j, model, data, _, ctrl, _, _ in live:
+                ctrl[:] = rows[j]
+                mujoco.mj_step2(model, data)
+        for j, session in enumerate(group):
+            session._device_active = True
+            devices[j].continue_servo(last[j].copy(), velocity[j].copy())
+            session._peak = float(peak[j])
+            if alive[j]:
+                session.trace.device_force[i] = total[j] / steps
+                session.trace.device_energy[i] = energy[j]
+
+    def _fail(
+        self, j: int, k: int, i: int, exc: Exception, alive: np.ndarray, outcomes: list
+    ) -> None:
+        """Stop trial ``k`` (member ``j`` of the group) at sample ``i`` for ``exc``, as
+        ``Session._step_guided`` would: a divergence, or a user's policy's failure; a
+        built-in policy's error propagates."""
+        session = self.sessions[k]
+        if isinstance(exc, FloatingPointError):
+            outcomes[k] = session._diverged(i, str(exc))
+        elif session._user_policy:
+            outcomes[k] = session._policy_failed(i, exc)
+        else:
+            raise exc
+        alive[j] = False

@@ -20,12 +20,13 @@ import torch
 
 from skillsim import interrupts, plots
 from skillsim import scenario as scenario_mod
+from skillsim.batch import BatchSession
 from skillsim.config import ConfigError
 from skillsim.guidance import load_skillnet
 from skillsim.jobs import SweepInterrupted, map_jobs
 from skillsim.outputs import write_folder, writing
 from skillsim.policy import GuidanceConfig, policy_factory
-from skillsim.session import Session, SimulationDiverged, trial_config
+from skillsim.session import Session, SessionConfig, SimulationDiverged, trial_config
 from skillsim.skillnet.data import sliding_windows
 from skillsim.skillnet.model import expert_probability
 from skillsim.trace import Trace, summary
@@ -67,8 +68,12 @@ class CompareConfig:
     workers: int = 2
     first_seed: int = 0
     guidance: GuidanceConfig = dataclasses.field(default_factory=GuidanceConfig)
+    #: runs stepped together in lock-step by one worker (``skillsim.batch``)
+    batch: int = 8
 
     def __post_init__(self) -> None:
+        if self.batch < 1:
+            raise ConfigError(f"batch: expected at least 1 run, got {self.batch}")
         if not self.policies:
             raise ConfigError("policies: expected at least one policy name")
         for policy in self.policies:
@@ -105,31 +110,23 @@ def measure(trace: Trace, weights: str = "") -> dict[str, Any]:
     return figures
 
 
-def trial(
-    policy: str,
-    guidance: GuidanceConfig,
-    task: str,
-    hand: str,
-    seed: int,
-    duration_s: float | None = None,
-) -> dict[str, Any]:
-    """One run: ``MEASURES`` (SkillNet's expert probability is the mean over the executed
-    trajectory's 20 s windows, None if shorter), ``mean_novice_prob``, the divergence message
-    and the ``status`` ("done" or "diverged")."""
-    torch.set_num_threads(1)
-    config = trial_config(
-        task,
-        hand,
-        guidance=policy,
-        guidance_config=guidance,
-        seed=seed,
-        duration_s=duration_s,
+#: one run of a comparison: policy, guidance config, scenario, hand, seed, duration (s)
+Job = tuple[str, GuidanceConfig, str, str, int, float | None]
+
+
+def _config(job: Job) -> SessionConfig:
+    """The session config of one run."""
+    policy, guidance, task, hand, seed, duration_s = job
+    return trial_config(
+        task, hand, guidance=policy, guidance_config=guidance, seed=seed, duration_s=duration_s
     )
-    diverged = None
-    try:
-        trace = Session(config).run()
-    except SimulationDiverged as exc:
-        trace, diverged = exc.trace, str(exc)
+
+
+def _row(job: Job, outcome: Trace | SimulationDiverged) -> dict[str, Any]:
+    """The result row of the run ``job`` that ended with ``outcome``."""
+    policy, guidance, _, hand, seed, _ = job
+    diverged = str(outcome) if isinstance(outcome, SimulationDiverged) else None
+    trace = outcome.trace if isinstance(outcome, SimulationDiverged) else outcome
     figures = measure(trace, guidance.weights)
     return {
         "policy": policy,
@@ -142,8 +139,32 @@ def trial(
     }
 
 
-def _trial_job(job: tuple) -> dict[str, Any]:
-    return trial(*job)
+def trial(
+    policy: str,
+    guidance: GuidanceConfig,
+    task: str,
+    hand: str,
+    seed: int,
+    duration_s: float | None = None,
+) -> dict[str, Any]:
+    """One run: ``MEASURES`` (SkillNet's expert probability is the mean over the executed
+    trajectory's 20 s windows, None if shorter), ``mean_novice_prob``, the divergence message
+    and the ``status`` ("done" or "diverged")."""
+    torch.set_num_threads(1)
+    job = (policy, guidance, task, hand, seed, duration_s)
+    try:
+        outcome: Trace | SimulationDiverged = Session(_config(job)).run()
+    except SimulationDiverged as exc:
+        outcome = exc
+    return _row(job, outcome)
+
+
+def trials(jobs: list[Job]) -> list[dict[str, Any]]:
+    """The rows of :func:`trial` for runs of one duration and scenario time base, stepped
+    together (``skillsim.batch``: each the same as run alone)."""
+    torch.set_num_threads(1)
+    outcomes = BatchSession([_config(job) for job in jobs]).run()
+    return [_row(job, outcome) for job, outcome in zip(jobs, outcomes, strict=True)]
 
 
 def run(
@@ -158,14 +179,20 @@ def run(
         for hand in config.hands
         for s in range(config.seeds)
     ]
+    batches = [jobs[k : k + config.batch] for k in range(0, len(jobs), config.batch)]
+    sizes = [len(batch) for batch in batches]
     try:
-        return map_jobs(_trial_job, jobs, config.workers, progress)
+        done = map_jobs(trials, batches, config.workers, progress, sizes=sizes)
     except SweepInterrupted as exc:
         exc.results = [
-            row if row is not None else not_run(policy, hand, seed)
-            for row, (policy, _, _, hand, seed, _) in zip(exc.results, jobs, strict=True)
+            row if rows is not None else not_run(policy, hand, seed)
+            for rows, batch in zip(exc.results, batches, strict=True)
+            for row, (policy, _, _, hand, seed, _) in zip(
+                rows or [None] * len(batch), batch, strict=True
+            )
         ]
         raise
+    return [row for rows in done for row in rows]
 
 
 def sweep(

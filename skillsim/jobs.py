@@ -44,17 +44,24 @@ def map_jobs(
     workers: int,
     progress: Callable[[int, int], None] | None = None,
     chunksize: int = 1,
+    sizes: list[int] | None = None,
 ) -> list:
     """``function(job)`` of every job, in job order, in ``workers`` processes (in this one if
-    1); ``progress(done, total)`` after each. ``function`` must be picklable (a module-level
-    function) and return something other than None. Raises :class:`SweepInterrupted` on an
-    interrupt, after terminating the pool's workers (and nothing else)."""
+    1); ``progress(done, total)`` after each, counting jobs, or the units of ``sizes`` (one
+    per job: a batch of trials counts its trials). ``function`` must be picklable (a
+    module-level function) and return something other than None. Raises
+    :class:`SweepInterrupted` on an interrupt, after terminating the pool's workers (and
+    nothing else)."""
     done: dict[int, Any] = {}
+    sizes = sizes if sizes is not None else [1] * len(jobs)
+    total, units = sum(sizes), 0
 
     def finished(index: int, output: Any) -> None:
+        nonlocal units
         done[index] = output
+        units += sizes[index]
         if progress is not None:
-            progress(len(done), len(jobs))
+            progress(units, total)
 
     try:
         if workers > 1 and len(jobs) > 1:

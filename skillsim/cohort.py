@@ -42,11 +42,12 @@ from typing import Literal
 import numpy as np
 
 from skillsim import scenario
+from skillsim.batch import BatchSession
 from skillsim.config import bounded, check_bounds, require, to_dict
 from skillsim.jobs import Tracker, map_jobs, untracked
 from skillsim.outputs import atomic
 from skillsim.resources import model_path, scenarios_dir
-from skillsim.session import Session, SessionConfig
+from skillsim.session import Session, SessionConfig, SimulationDiverged
 from skillsim.skillnet.data import Trial
 from skillsim.skillnet.model import EXPERT, NOVICE
 from skillsim.trainee import HandProfile, non_dominant
@@ -156,16 +157,27 @@ def subjects(config: CohortConfig) -> list[Subject]:
     return out
 
 
-def simulate(profile: HandProfile, task: str, duration_s: float, seed: int) -> np.ndarray:
-    """Encoder positions (T, 3) m at 30 Hz of one unguided trial."""
-    config = SessionConfig(
+#: one trial of a cohort: the hand, the scenario, the duration (s) and the seed
+Job = tuple[HandProfile, str, float, int]
+#: trials of a cohort stepped together in lock-step by one worker (``skillsim.batch``)
+BATCH = 16
+
+
+def _config(job: Job) -> SessionConfig:
+    """The session config of one unguided cohort trial."""
+    profile, task, duration_s, seed = job
+    return SessionConfig(
         scenario=_scenario(task),
         hand_name="synthetic",
         hand=profile,
         seed=seed,
         duration_s=duration_s,
     )
-    return Session(config).run().measured
+
+
+def simulate(profile: HandProfile, task: str, duration_s: float, seed: int) -> np.ndarray:
+    """Encoder positions (T, 3) m at 30 Hz of one unguided trial."""
+    return Session(_config((profile, task, duration_s, seed))).run().measured
 
 
 _SCENARIOS: dict[str, scenario.Scenario] = {}
@@ -177,8 +189,14 @@ def _scenario(name: str) -> scenario.Scenario:
     return _SCENARIOS[name]
 
 
-def _run_job(job: tuple[HandProfile, str, float, int]) -> np.ndarray:
-    return simulate(*job).astype(np.float32)
+def _run_batch(jobs: list[Job]) -> list[np.ndarray]:
+    """The float32 encoder positions of trials of one duration, stepped together (each the
+    same as :func:`simulate` gives alone); a trial that diverged raises its error."""
+    outcomes = BatchSession([_config(job) for job in jobs]).run()
+    for outcome in outcomes:
+        if isinstance(outcome, SimulationDiverged):
+            raise outcome
+    return [outcome.measured.astype(np.float32) for outcome in outcomes]
 
 
 def cache_dir() -> Path:
@@ -194,7 +212,7 @@ def _simulator_fingerprint() -> str:
     """Hash of everything that decides what a simulated trial contains: the simulator's source,
     the MJCF and the scenario files. A change to any of them invalidates cached cohorts."""
     package = Path(__file__).resolve().parent
-    names = ("config", "kinematics", "scenario", "device", "trainee", "session", "cohort")
+    names = ("config", "kinematics", "scenario", "device", "trainee", "session", "batch", "cohort")
     files = [package / f"{n}.py" for n in names]
     files += [model_path(), *sorted(scenarios_dir().glob("*.toml"))]
     digest = hashlib.sha256()
@@ -271,7 +289,10 @@ def generate(
             positions = None  # a damaged cache file: simulate again and overwrite it
     if positions is None:
         jobs = [(hand, task, config.trial_s, seed) for _, task, _, hand, seed in plan]
-        positions = map_jobs(_run_job, jobs, workers, progress, chunksize=4)
+        batches = [jobs[k : k + BATCH] for k in range(0, len(jobs), BATCH)]
+        sizes = [len(batch) for batch in batches]
+        done = map_jobs(_run_batch, batches, workers, progress, sizes=sizes)
+        positions = [trial for batch in done for trial in batch]
         if use_cache:
             path.parent.mkdir(parents=True, exist_ok=True)
             with atomic(path) as tmp, tmp.open("wb") as fh:

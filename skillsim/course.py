@@ -23,7 +23,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +32,7 @@ import torch
 
 from skillsim import interrupts, plots
 from skillsim import scenario as scenario_mod
+from skillsim.batch import BatchSession
 from skillsim.compare import LABELS, MEASURES, measure
 from skillsim.config import ConfigError, bounded, check_bounds, to_dict
 from skillsim.jobs import SweepInterrupted, map_jobs
@@ -94,6 +95,8 @@ class CourseConfig:
     transfer_scenario: str = "figure8"
     seed: int = bounded(0, 0, math.inf)
     workers: int = 2
+    #: learners of a policy whose courses one worker runs in lock-step (``skillsim.batch``)
+    batch: int = bounded(8, 1, 1000)
     guidance: GuidanceConfig = dataclasses.field(default_factory=GuidanceConfig)
     learner: LearnerConfig = dataclasses.field(default_factory=LearnerConfig)
 
@@ -129,10 +132,16 @@ def along_track_mm(trace: Trace) -> float | None:
     return 1e3 * float(np.mean(np.sum(error * direction, axis=1))) if moving.any() else None
 
 
+#: one trial of a course's protocol: phase, scenario role ("practice" or "transfer"), the
+#: session index it is recorded under and the trial's index in it
+Step = tuple[str, str, int, int]
+
+
 class LearnerCourse:
     """One learner's course under one policy, trial by trial: :meth:`run` does it all;
-    ``skillsim/Course-v0`` drives :meth:`pre_tests`, :meth:`practice` and :meth:`tests`.
-    ``rows`` holds the trials done, in order."""
+    :meth:`steps` gives the protocol's trials in order, and :meth:`prepare` and
+    :meth:`record` the two halves of a trial (``skillsim/Course-v0`` and a batch of learners
+    run them). ``rows`` holds the trials done, in order."""
 
     def __init__(
         self, config: CourseConfig, policy: str, index: int, guidance: GuidancePolicy | None = None
@@ -149,43 +158,72 @@ class LearnerCourse:
         }
         self.rows: list[dict[str, Any]] = []
 
-    def trial(self, phase: str, role: str, day: int, trial: int) -> dict[str, Any]:
-        """Run one trial of ``phase`` on the ``role`` ("practice" or "transfer") scenario,
-        guided only in practice, recorded under the session index ``day`` (0: the pre-tests;
-        then the practice sessions; the last + 1: retention and transfer); the learner learns
-        from it. The scenario's ``[hand]`` overrides apply on top of the learner's hand.
-        Returns its row."""
-        config, guided = self.config, phase == "practice"
-        state = self.learner.state()
+    def steps(self) -> Iterator[Step]:
+        """The protocol's trials in order: the pre-tests (practice and transfer scenario),
+        the practice trials, the post-tests, retention and transfer. Run each (:meth:`trial`)
+        before asking for the next: on the way the learner rests a day before each practice
+        session after the first and ``retention_days`` before retention, and the policy is
+        told which practice trial comes and the last one's figures."""
+        config = self.config
+        yield ("pre", "practice", 0, 0)
+        yield ("pre", "transfer", 0, 1)
+        for index in range(config.practice_trials):
+            session, trial = divmod(index, config.trials)
+            if trial == 0 and session > 0:
+                self.learner.rest(1.0)
+            last = next((r for r in reversed(self.rows) if r["phase"] == "practice"), None)
+            self.policy.begin_trial(PracticeTrial(index, config.practice_trials, last))
+            yield ("practice", "practice", session + 1, trial)
+        for trial in range(config.post_trials):
+            yield ("post", "practice", config.sessions, trial)
+        self.learner.rest(config.retention_days)
+        yield ("retention", "practice", config.sessions + 1, 0)
+        yield ("transfer", "transfer", config.sessions + 1, 0)
+
+    def prepare(self, step: Step) -> tuple[SessionConfig, GuidancePolicy | None, dict[str, Any]]:
+        """The first half of the trial ``step``: its session config (guided only in practice;
+        the scenario's ``[hand]`` overrides on top of the learner's hand), its policy (None:
+        unguided) and the row so far, which :meth:`record` completes."""
+        phase, role, day, trial = step
+        guided = phase == "practice"
         task = self.tasks[role]
-        session_config = SessionConfig(
-            scenario=task,
-            hand_name=config.hand,
-            hand=task.hand(self.learner.profile()),
-            guidance=self.policy_name if guided else "none",
-            guidance_config=config.guidance,
-            seed=self.learner.next_seed(),
-            duration_s=config.trial_s,
-        )
-        session = Session(session_config, policy=self.policy if guided else None)
-        status = "done"
-        try:
-            trace = session.run()
-        except SimulationDiverged as exc:
-            trace, status = exc.trace, "diverged"
-        figures = measure(trace, config.guidance.weights)
-        experienced = self.learner.learn(trace, session.trainee.apparent_mass)
-        row = {
+        head = {
             "policy": self.policy_name,
             "learner": self.index,
             "step": len(self.rows),
             "session": day,
             "trial": trial,
             "phase": phase,
-            "scenario": session_config.scenario.name,
+            "scenario": task.name,
             "guided": guided,
             "gain": self.policy.gain if guided else 0.0,
-            "status": status,
+            "state": self.learner.state(),
+        }
+        session_config = SessionConfig(
+            scenario=task,
+            hand_name=self.config.hand,
+            hand=task.hand(self.learner.profile()),
+            guidance=self.policy_name if guided else "none",
+            guidance_config=self.config.guidance,
+            seed=self.learner.next_seed(),
+            duration_s=self.config.trial_s,
+        )
+        return session_config, self.policy if guided else None, head
+
+    def record(
+        self, session: Session, outcome: Trace | SimulationDiverged, head: dict[str, Any]
+    ) -> dict[str, Any]:
+        """The second half of a trial: the learner learns from what ``session`` ended with
+        (``outcome``: its trace, or the error that stopped it); its row, kept in ``rows``."""
+        diverged = isinstance(outcome, SimulationDiverged)
+        trace = outcome.trace if diverged else outcome
+        figures = measure(trace, self.config.guidance.weights)
+        experienced = self.learner.learn(trace, session.trainee.apparent_mass)
+        head = dict(head)
+        state = head.pop("state")
+        row = {
+            **head,
+            "status": "diverged" if diverged else "done",
             **{key: figures[key] for key in MEASURES},
             "along_track_mm": along_track_mm(trace),
             **state,
@@ -194,64 +232,70 @@ class LearnerCourse:
         self.rows.append(row)
         return row
 
+    def trial(self, step: Step) -> dict[str, Any]:
+        """Run the trial ``step`` alone; the learner learns from it. Returns its row."""
+        config, policy, head = self.prepare(step)
+        session = Session(config, policy=policy)
+        try:
+            outcome: Trace | SimulationDiverged = session.run()
+        except SimulationDiverged as exc:
+            outcome = exc
+        return self.record(session, outcome, head)
+
     @property
     def practiced(self) -> int:
         """Practice trials done so far."""
         return sum(row["phase"] == "practice" for row in self.rows)
 
-    def pre_tests(self) -> list[dict[str, Any]]:
-        """The unguided pre-tests, on the practice and the transfer scenario."""
-        return [self.trial("pre", "practice", 0, 0), self.trial("pre", "transfer", 0, 1)]
-
-    def practice(self) -> dict[str, Any]:
-        """The next practice trial (a day's rest first when a session begins); the policy is
-        told which trial it is and the last one's figures first."""
-        config = self.config
-        session, trial = divmod(self.practiced, config.trials)
-        if trial == 0 and session > 0:
-            self.learner.rest(1.0)
-        last = next((r for r in reversed(self.rows) if r["phase"] == "practice"), None)
-        self.policy.begin_trial(PracticeTrial(self.practiced, config.practice_trials, last))
-        return self.trial("practice", "practice", session + 1, trial)
-
-    def tests(self) -> list[dict[str, Any]]:
-        """The post-tests, then retention after the rest and the transfer test."""
-        config = self.config
-        rows = [
-            self.trial("post", "practice", config.sessions, k) for k in range(config.post_trials)
-        ]
-        self.learner.rest(config.retention_days)
-        rows.append(self.trial("retention", "practice", config.sessions + 1, 0))
-        rows.append(self.trial("transfer", "transfer", config.sessions + 1, 0))
-        return rows
-
     def run(self) -> list[dict[str, Any]]:
-        """The whole course: pre-tests, practice, post-tests, retention and transfer."""
-        self.pre_tests()
-        for _ in range(self.config.practice_trials):
-            self.practice()
-        self.tests()
+        """The whole course, trial by trial."""
+        for step in self.steps():
+            self.trial(step)
         return self.rows
 
 
-def _course_job(job: tuple[CourseConfig, str, int]) -> list[dict[str, Any]]:
+def run_courses(config: CourseConfig, policy: str, learners: Sequence[int]) -> list[dict[str, Any]]:
+    """The courses of ``learners`` (indices) under ``policy``, in lock-step: each step of the
+    protocol is one batch of their trials (``skillsim.batch``: each trial as it is alone);
+    the rows learner by learner, each in step order."""
     torch.set_num_threads(1)
-    return LearnerCourse(*job).run()
+    courses = [LearnerCourse(config, policy, k) for k in learners]
+    for steps in zip(*(course.steps() for course in courses), strict=True):
+        prepared = [course.prepare(step) for course, step in zip(courses, steps, strict=True)]
+        batch = BatchSession([c for c, _, _ in prepared], [p for _, p, _ in prepared])
+        outcomes = batch.run()
+        for course, session, outcome, (_, _, head) in zip(
+            courses, batch.sessions, outcomes, prepared, strict=True
+        ):
+            course.record(session, outcome, head)
+    return [row for course in courses for row in course.rows]
 
 
-def plan(config: CourseConfig) -> list[tuple[CourseConfig, str, int]]:
-    """The jobs of a course, one per (policy, learner), policy-major."""
-    return [(config, p, k) for p in config.policies for k in range(config.learners)]
+def _course_job(job: tuple[CourseConfig, str, tuple[int, ...]]) -> list[dict[str, Any]]:
+    return run_courses(*job)
+
+
+def plan(config: CourseConfig) -> list[tuple[CourseConfig, str, tuple[int, ...]]]:
+    """The jobs of a course, policy-major: for each policy, its learners in groups of
+    ``config.batch`` run in lock-step."""
+    learners = range(config.learners)
+    return [
+        (config, p, tuple(learners[k : k + config.batch]))
+        for p in config.policies
+        for k in range(0, config.learners, config.batch)
+    ]
 
 
 def run(
     config: CourseConfig, progress: Callable[[int, int], None] | None = None
 ) -> list[dict[str, Any]]:
     """Every learner's course under every policy, in ``config.workers`` processes; the rows of
-    all trials in job order. An interrupt raises :class:`SweepInterrupted` whose ``results``
-    are the rows of the courses that finished."""
+    all trials in job order. ``progress(done, total)`` counts courses. An interrupt raises
+    :class:`SweepInterrupted` whose ``results`` are the rows of the courses that finished."""
+    jobs = plan(config)
+    sizes = [len(learners) for _, _, learners in jobs]
     try:
-        courses = map_jobs(_course_job, plan(config), config.workers, progress)
+        courses = map_jobs(_course_job, jobs, config.workers, progress, sizes=sizes)
     except SweepInterrupted as exc:
         exc.results = [row for rows in exc.results if rows is not None for row in rows]
         raise
@@ -284,7 +328,7 @@ def sweep(
             kept = ["none finished, nothing written"]
         elif not kept:
             kept = ["nothing written (no --out)"]
-        total = len(plan(config))
+        total = len(config.policies) * config.learners
         message = f"{done} of {total} courses finished; {'; '.join(kept)}"
         raise KeyboardInterrupt(message) from exc.__cause__
 

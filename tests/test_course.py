@@ -122,7 +122,8 @@ def test_a_scenarios_hand_overrides_apply_on_top_of_the_learners_hand(tmp_path):
 
     def pre_tremor(scenario):
         config = CourseConfig(policies=("none",), learners=1, scenario=str(scenario))
-        return LearnerCourse(config, "none", 0).pre_tests()[0]["tremor_energy"]
+        course = LearnerCourse(config, "none", 0)
+        return course.trial(next(course.steps()))["tremor_energy"]
 
     assert pre_tremor(shaky) > 2 * pre_tremor("squiggly")
 

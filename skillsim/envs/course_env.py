@@ -76,8 +76,10 @@ class CourseEnv(gym.Env):
         learner = int(self.np_random.integers(2**31))
         guidance = ScaledGuidance(policy_factory(self.policy)(self.config.guidance), gain=0.0)
         self.course = LearnerCourse(self.config, self.policy, learner, guidance)
+        self._steps = self.course.steps()
         self.gain = 0.0
-        row = self.course.pre_tests()[0]
+        row = self.course.trial(next(self._steps))  # the pre-tests
+        self.course.trial(next(self._steps))
         return self._observe(row), {"row": row}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -85,11 +87,11 @@ class CourseEnv(gym.Env):
             raise RuntimeError("call reset() before step()")
         self.gain = float(np.clip(np.asarray(action, dtype=float).reshape(-1)[0], 0.0, 1.0))
         self.course.policy.gain = self.gain
-        row = self.course.practice()
+        row = self.course.trial(next(self._steps))
         info: dict[str, Any] = {"row": row}
         if self.course.practiced < self.config.practice_trials:
             return self._observe(row), 0.0, False, False, info
-        tests = self.course.tests()
+        tests = [self.course.trial(step) for step in self._steps]
         retention = next(r for r in tests if r["phase"] == "retention")
         info["tests"] = tests
         error = retention["tracking_rmse_mm"]  # None only if the trial diverged at once

@@ -109,173 +109,198 @@ class BatchSession:
         that stops gets its error in ``outcomes``. Returns the trials still running."""
         sessions = self.sessions
         observations = {k: sessions[k].observe(i) for k in active}
-        commands = self._commands(active, observations, outcomes)
-        guided, hands = [], {}
-        for k in commands:
-            session = sessions[k]
-            hands[k] = session.begin_period(i)
-            if session.guides(commands[k]):
-                guided.append(k)
-            else:
-                session._step_unguided(hands[k])
-        if guided:
-            self._step_guided(i, guided, commands, hands, outcomes)
-        running = []
-        for k in commands:
-            if outcomes[k] is not None:
-                continue
-            try:
-                sessions[k].end_period(i, k in guided)
-                running.append(k)
-            except SimulationDiverged as exc:
-                outcomes[k] = exc
-        return running
-
-    def _commands(
-        self, active: list[int], observations: dict[int, Observation], outcomes: list
-    ) -> dict[int, ServoCommand]:
-        """Every active trial's command; the skill transfers due run batched first."""
-        sessions = self.sessions
-        requests: dict[object, list[tuple[int, np.ndarray]]] = defaultdict(list)
-        for k in active:
-            policy = sessions[k].policy
-            transfer = getattr(policy, "transfer", None)
-            window = None if transfer is None else policy.transfer_window(observations[k])
-            if window is not None:
-                requests[transfer.batch_key].append((k, window))
-        for items in requests.values():
-            transfer = sessions[items[0][0]].policy.transfer
-            try:
-                results = transfer.guide_batch(np.array([window for _, window in items]))
-            except FloatingPointError:  # a window that fails fails alone, in its command
-                continue
-            for (k, _), result in zip(items, results, strict=True):
-                sessions[k].policy.supply(result)
+        supply_transfers([(sessions[k], observations[k]) for k in active])
         commands = {}
         for k in active:
             try:
                 commands[k] = sessions[k].policy_command(observations[k])
             except SimulationDiverged as exc:
                 outcomes[k] = exc
-        return commands
-
-    def _step_guided(
-        self,
-        i: int,
-        members: list[int],
-        commands: dict[int, ServoCommand],
-        hands: dict[int, np.ndarray],
-        outcomes: list,
-    ) -> None:
-        """One sample period of the guided trials ``members`` together: the servo of
-        ``Session._step_guided`` on (G, 3) arrays, the same arithmetic elementwise."""
-        group = [self.sessions[k] for k in members]
-        devices = [s.device for s in group]
-        sim = group[0].config.sim
-        steps, sim_dt = sim.steps_per_sample, sim.sim_dt
-        size_g = len(group)
-        law = np.zeros((size_g, 12))
-        alive = np.ones(size_g, dtype=bool)
-        for j, k in enumerate(members):
-            try:
-                law[j] = servo_law(commands[k])
-            except Exception as exc:
-                self._fail(j, k, i, exc, alive, outcomes)
-        stiffness, reference, damping, offset = law[:, 0:3], law[:, 3:6], law[:, 6:9], law[:, 9:]
-        noise = np.stack([d.encoder_noise(steps) for d in devices], axis=1)  # (steps, G, 3)
-        resolution = np.array([d.config.encoder_resolution_m for d in devices])[:, None]
-        quantised = resolution > 0
-        unit = np.where(quantised, resolution, 1.0)
-        alpha = np.array([d.velocity_alpha for d in devices])[:, None]
-        limit = np.array([d.config.max_force_n for d in devices])
-        started = np.array([d.last_encoder is not None for d in devices])[:, None]
-        last = np.array(
-            [(0.0, 0.0, 0.0) if d.last_encoder is None else d.last_encoder for d in devices]
+        members = list(commands)
+        errors = advance_together(
+            [sessions[k] for k in members], [i] * len(members), [commands[k] for k in members]
         )
-        velocity = np.array([d.velocity for d in devices])
-        servo_rate = [
-            (j, s.policy, s.policy.scalar_servo) for j, s in enumerate(group) if s.policy.servo_rate
-        ]
-        # each trial's ctrl row: the motors' torques and the hand's command, written at once
-        motors, hand = devices[0].motor_slice, group[0].hand_slice
-        controls = np.zeros((steps, size_g, group[0].model.nu))
-        controls[:, :, hand] = np.stack([hands[k] for k in members], axis=1)
-        jacobians = np.zeros((size_g, 3, group[0].model.nv))
-        dofs = list(devices[0].joint_dofs)
-        trials = [
-            (j, s.model, s.data, d.tip_xpos, s.data.ctrl, jacobians[j], d.tip_id)
-            for j, (s, d) in enumerate(zip(group, devices, strict=True))
-        ]
-        live = [trial for trial, on in zip(trials, alive, strict=True) if on]
-        tip = np.zeros((size_g, 3))
-        total = np.zeros((size_g, 3))
-        energy = np.zeros(size_g)
-        peak = np.array([s._peak for s in group])
-        for step in range(steps):
-            for j, model, data, xpos, _, _, _ in live:
-                mujoco.mj_step1(model, data)
-                tip[j] = xpos
-            encoder = np.where(quantised, np.round(tip / unit) * unit, tip) + noise[step]
-            update = velocity + alpha * ((encoder - last) / sim_dt - velocity)
-            velocity = update if started.all() else np.where(started, update, 0.0)
-            started[:] = True
-            last = encoder
-            force = stiffness * (reference - encoder) - damping * velocity + offset
-            for j, policy, as_floats in servo_rate:
-                if alive[j]:
-                    try:
-                        force[j] += group[j]._servo_force(
-                            policy, as_floats, *encoder[j].tolist(), *velocity[j].tolist()
-                        )
-                    except Exception as exc:
-                        self._fail(j, members[j], i, exc, alive, outcomes)
-            size = np.sqrt(np.add.reduce(force * force, axis=1))
-            for j in np.flatnonzero(alive & ~np.isfinite(size)):
-                reason = f"non-finite device force command {force[j].tolist()}"
-                self._fail(j, members[j], i, FloatingPointError(reason), alive, outcomes)
-            over = size > limit
-            if over.any():  # saturated, direction kept
-                force[over] *= (limit[over] / size[over])[:, None]
-                size[over] = limit[over]
-            if not alive.all():
-                live = [trial for trial, on in zip(trials, alive, strict=True) if on]
-            for _, model, data, _, _, jacobian, site in live:
-                mujoco.mj_jacSite(model, data, jacobian, None, site)
-            # tau = J^T F as motor_torques does it: g = jacp^T F, then (g_yaw, g_sh - g_el, g_el)
-            columns = jacobians[:, :, dofs]
-            torques = (
-                columns[:, 0] * force[:, 0, None]
-                + columns[:, 1] * force[:, 1, None]
-                + columns[:, 2] * force[:, 2, None]
-            )
-            torques[:, 1] -= torques[:, 2]
-            controls[step, :, motors] = torques
-            total += force
-            energy += np.add.reduce(force * velocity, axis=1) * sim_dt
-            peak = np.maximum(peak, size)
-            rows = controls[step]
-            for j, model, data, _, ctrl, _, _ in live:
-                ctrl[:] = rows[j]
-                mujoco.mj_step2(model, data)
-        for j, session in enumerate(group):
-            session._device_active = True
-            devices[j].continue_servo(last[j].copy(), velocity[j].copy())
-            session._peak = float(peak[j])
-            if alive[j]:
-                session.trace.device_force[i] = total[j] / steps
-                session.trace.device_energy[i] = energy[j]
+        running = []
+        for k, error in zip(members, errors, strict=True):
+            if error is None:
+                running.append(k)
+            else:
+                outcomes[k] = error
+        return running
 
-    def _fail(
-        self, j: int, k: int, i: int, exc: Exception, alive: np.ndarray, outcomes: list
-    ) -> None:
-        """Stop trial ``k`` (member ``j`` of the group) at sample ``i`` for ``exc``, as
-        ``Session._step_guided`` would: a divergence, or a user's policy's failure; a
-        built-in policy's error propagates."""
-        session = self.sessions[k]
-        if isinstance(exc, FloatingPointError):
-            outcomes[k] = session._diverged(i, str(exc))
-        elif session._user_policy:
-            outcomes[k] = session._policy_failed(i, exc)
+
+def supply_transfers(pending: list[tuple[Session, Observation]]) -> None:
+    """Run the skill transfers that the sessions' policies need at these observations in
+    one call per transfer method (``Transfer.guide_batch``) and supply each policy its own;
+    the policies' commands then use them. A batch that fails supplies nothing: each command
+    then transfers alone and fails alone."""
+    requests: dict[object, list[tuple[GuidancePolicy, np.ndarray]]] = defaultdict(list)
+    for session, observation in pending:
+        policy = session.policy
+        transfer = getattr(policy, "transfer", None)
+        window = None if transfer is None else policy.transfer_window(observation)
+        if window is not None:
+            requests[transfer.batch_key].append((policy, window))
+    for items in requests.values():
+        transfer = items[0][0].transfer
+        try:
+            results = transfer.guide_batch(np.array([window for _, window in items]))
+        except FloatingPointError:
+            continue
+        for (policy, _), result in zip(items, results, strict=True):
+            policy.supply(result)
+
+
+def advance_together(
+    sessions: list[Session], indices: list[int], commands: list[ServoCommand]
+) -> list[SimulationDiverged | None]:
+    """:meth:`Session.advance` of each session through its sample period ``indices[k]``
+    under ``commands[k]``, the guided ones stepped together (one time base); each session's
+    error (a divergence, a user's policy's failure) or None. A built-in policy's error
+    propagates."""
+    errors: list[SimulationDiverged | None] = [None] * len(sessions)
+    guided, hands = [], {}
+    for k, (session, i, command) in enumerate(zip(sessions, indices, commands, strict=True)):
+        hands[k] = session.begin_period(i)
+        if session.guides(command):
+            guided.append(k)
         else:
-            raise exc
+            session._step_unguided(hands[k])
+    if guided:
+        failed = _servo_together(
+            [sessions[k] for k in guided],
+            [indices[k] for k in guided],
+            [commands[k] for k in guided],
+            [hands[k] for k in guided],
+        )
+        for k, error in zip(guided, failed, strict=True):
+            errors[k] = error
+    for k, (session, i) in enumerate(zip(sessions, indices, strict=True)):
+        if errors[k] is None:
+            try:
+                session.end_period(i, k in guided)
+            except SimulationDiverged as exc:
+                errors[k] = exc
+    return errors
+
+
+def _servo_together(
+    group: list[Session],
+    indices: list[int],
+    commands: list[ServoCommand],
+    hands: list[np.ndarray],
+) -> list[SimulationDiverged | None]:
+    """One sample period of guided sessions together: ``Session._step_guided`` on (G, 3)
+    arrays, the same arithmetic elementwise; each session's error or None."""
+    devices = [s.device for s in group]
+    sim = group[0].config.sim
+    steps, sim_dt = sim.steps_per_sample, sim.sim_dt
+    size_g = len(group)
+    errors: list[SimulationDiverged | None] = [None] * size_g
+    alive = np.ones(size_g, dtype=bool)
+
+    def fail(j: int, exc: Exception) -> None:
+        errors[j] = _failure(group[j], indices[j], exc)
         alive[j] = False
+
+    law = np.zeros((size_g, 12))
+    for j, command in enumerate(commands):
+        try:
+            law[j] = servo_law(command)
+        except Exception as exc:
+            fail(j, exc)
+    stiffness, reference, damping, offset = law[:, 0:3], law[:, 3:6], law[:, 6:9], law[:, 9:]
+    noise = np.stack([d.encoder_noise(steps) for d in devices], axis=1)  # (steps, G, 3)
+    resolution = np.array([d.config.encoder_resolution_m for d in devices])[:, None]
+    quantised = resolution > 0
+    unit = np.where(quantised, resolution, 1.0)
+    alpha = np.array([d.velocity_alpha for d in devices])[:, None]
+    limit = np.array([d.config.max_force_n for d in devices])
+    started = np.array([d.last_encoder is not None for d in devices])[:, None]
+    last = np.array(
+        [(0.0, 0.0, 0.0) if d.last_encoder is None else d.last_encoder for d in devices]
+    )
+    velocity = np.array([d.velocity for d in devices])
+    servo_rate = [
+        (j, s.policy, s.policy.scalar_servo) for j, s in enumerate(group) if s.policy.servo_rate
+    ]
+    # each trial's ctrl row: the motors' torques and the hand's command, written at once
+    motors, hand = devices[0].motor_slice, group[0].hand_slice
+    controls = np.zeros((steps, size_g, group[0].model.nu))
+    controls[:, :, hand] = np.stack(hands, axis=1)
+    jacobians = np.zeros((size_g, 3, group[0].model.nv))
+    dofs = list(devices[0].joint_dofs)
+    trials = [
+        (j, s.model, s.data, d.tip_xpos, s.data.ctrl, jacobians[j], d.tip_id)
+        for j, (s, d) in enumerate(zip(group, devices, strict=True))
+    ]
+    live = [trial for trial, on in zip(trials, alive, strict=True) if on]
+    tip = np.zeros((size_g, 3))
+    total = np.zeros((size_g, 3))
+    energy = np.zeros(size_g)
+    peak = np.array([s._peak for s in group])
+    for step in range(steps):
+        for j, model, data, xpos, _, _, _ in live:
+            mujoco.mj_step1(model, data)
+            tip[j] = xpos
+        encoder = np.where(quantised, np.round(tip / unit) * unit, tip) + noise[step]
+        update = velocity + alpha * ((encoder - last) / sim_dt - velocity)
+        velocity = update if started.all() else np.where(started, update, 0.0)
+        started[:] = True
+        last = encoder
+        force = stiffness * (reference - encoder) - damping * velocity + offset
+        for j, policy, as_floats in servo_rate:
+            if alive[j]:
+                try:
+                    force[j] += group[j]._servo_force(
+                        policy, as_floats, *encoder[j].tolist(), *velocity[j].tolist()
+                    )
+                except Exception as exc:
+                    fail(j, exc)
+        size = np.sqrt(np.add.reduce(force * force, axis=1))
+        for j in np.flatnonzero(alive & ~np.isfinite(size)):
+            reason = f"non-finite device force command {force[j].tolist()}"
+            fail(j, FloatingPointError(reason))
+        over = size > limit
+        if over.any():  # saturated, direction kept
+            force[over] *= (limit[over] / size[over])[:, None]
+            size[over] = limit[over]
+        if not alive.all():
+            live = [trial for trial, on in zip(trials, alive, strict=True) if on]
+        for _, model, data, _, _, jacobian, site in live:
+            mujoco.mj_jacSite(model, data, jacobian, None, site)
+        # tau = J^T F as motor_torques does it: g = jacp^T F, then (g_yaw, g_sh - g_el, g_el)
+        columns = jacobians[:, :, dofs]
+        torques = (
+            columns[:, 0] * force[:, 0, None]
+            + columns[:, 1] * force[:, 1, None]
+            + columns[:, 2] * force[:, 2, None]
+        )
+        torques[:, 1] -= torques[:, 2]
+        controls[step, :, motors] = torques
+        total += force
+        energy += np.add.reduce(force * velocity, axis=1) * sim_dt
+        peak = np.maximum(peak, size)
+        rows = controls[step]
+        for j, model, data, _, ctrl, _, _ in live:
+            ctrl[:] = rows[j]
+            mujoco.mj_step2(model, data)
+    for j, session in enumerate(group):
+        session._device_active = True
+        devices[j].continue_servo(last[j].copy(), velocity[j].copy())
+        session._peak = float(peak[j])
+        if alive[j]:
+            session.trace.device_force[indices[j]] = total[j] / steps
+            session.trace.device_energy[indices[j]] = energy[j]
+
+    return errors
+
+
+def _failure(session: Session, i: int, exc: Exception) -> SimulationDiverged:
+    """What stops ``session`` at sample ``i`` for ``exc``, as ``Session._step_guided`` has it:
+    a divergence, or a user's policy's failure; a built-in policy's error propagates."""
+    if isinstance(exc, FloatingPointError):
+        return session._diverged(i, str(exc))
+    if session._user_policy:
+        return session._policy_failed(i, exc)
+    raise exc

@@ -158,3 +158,35 @@ def test_reward_scores_the_state_after_the_action():
     assert pushed["reward_tracking"] < -10.0
     assert pushed["reward_force"] == pytest.approx(-0.1 * MAX_FORCE_N**2)
     assert r1 == pytest.approx(pushed["reward_tracking"] + pushed["reward_force"])
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"policy": "skill"},  # residual: the transfers batched, a servo-rate law
+        {"policy": "paper", "duration_s": 20.5},  # paper guides from 20 s on
+        {"action_mode": "impedance"},
+    ],
+    ids=["skill", "paper", "impedance"],
+)
+def test_the_vector_env_steps_each_episode_as_a_sync_vector_env_does(kwargs):
+    """Bit for bit, over autoresets, with random actions; infos have the same keys."""
+    kwargs = {"hand": "left", "duration_s": 3.0, **kwargs}
+    ours = gym.make_vec(
+        "skillsim/Guidance-v0", num_envs=3, vectorization_mode="vector_entry_point", **kwargs
+    )
+    sync = gym.make_vec("skillsim/Guidance-v0", num_envs=3, vectorization_mode="sync", **kwargs)
+    assert type(ours).__name__ == "GuidanceVectorEnv"
+    assert ours.action_space == sync.action_space
+    assert ours.observation_space == sync.observation_space
+    first, _ = ours.reset(seed=4)
+    np.testing.assert_array_equal(first, sync.reset(seed=[4, 5, 6])[0])
+    rng = np.random.default_rng(1)
+    for _ in range(round(kwargs["duration_s"] * 30) + 20):  # on through an autoreset
+        low, high = ours.single_action_space.low, ours.single_action_space.high
+        actions = rng.uniform(low, high, (3, *low.shape)).astype(np.float32) * 0.05
+        mine, theirs = ours.step(actions), sync.step(actions)
+        for a, b in zip(mine[:4], theirs[:4], strict=True):
+            np.testing.assert_array_equal(a, b)
+        assert set(mine[4]) == set(theirs[4])
+        np.testing.assert_array_equal(mine[4]["index"], theirs[4]["index"])

@@ -1,7 +1,9 @@
 """Gymnasium adapters over :mod:`skillsim.session`; ``import skillsim`` registers them.
 
 ``skillsim/Guidance-v0``: :class:`skillsim.envs.guidance_env.GuidanceEnv`, guidance within a
-trial. ``skillsim/Course-v0``: :class:`skillsim.envs.course_env.CourseEnv`, a guidance gain
+trial; ``gym.make_vec(..., vectorization_mode="vector_entry_point")`` gives
+:class:`skillsim.envs.guidance_vector.GuidanceVectorEnv`, its copies stepped together.
+``skillsim/Course-v0``: :class:`skillsim.envs.course_env.CourseEnv`, a guidance gain
 per practice trial of a learner's course (a curriculum). A Stable-Baselines3
 model file (``.zip``) trained on it is a guidance policy (:mod:`skillsim.envs.learned`).
 :class:`skillsim.envs.recording.RecordEpisode` writes any episode to a Rerun ``.rrd``.
@@ -14,6 +16,10 @@ from skillsim.policy import POLICY_FILES
 
 ENV_IDS = ("skillsim/Guidance-v0", "skillsim/Course-v0")
 
-gymnasium.register(id=ENV_IDS[0], entry_point="skillsim.envs.guidance_env:GuidanceEnv")
+gymnasium.register(
+    id=ENV_IDS[0],
+    entry_point="skillsim.envs.guidance_env:GuidanceEnv",
+    vector_entry_point="skillsim.envs.guidance_vector:GuidanceVectorEnv",
+)
 gymnasium.register(id=ENV_IDS[1], entry_point="skillsim.envs.course_env:CourseEnv")
 POLICY_FILES[".zip"] = policy_file

@@ -217,6 +217,17 @@ class GuidanceEnv(gym.Env):
         return self._obs(), self._info()
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        try:
+            self.session.advance(self._index, self.command(action))
+        except SimulationDiverged as exc:
+            return self.finish_step(exc)
+        return self.finish_step(None)
+
+    # --- the two halves of a step (``skillsim/Guidance-v0``'s vector env steps many) --------
+
+    def command(self, action: np.ndarray) -> ServoCommand:
+        """The servo command of this step for ``action`` (checked, then clipped to the action
+        space); raises :class:`SimulationDiverged` if the residual policy failed."""
         if self.session is None or self._done:
             raise RuntimeError("call reset() before step() (the episode has ended)")
         action = np.asarray(action, dtype=float)
@@ -224,14 +235,18 @@ class GuidanceEnv(gym.Env):
             raise ValueError(
                 f"action: expected {self.action_space.shape} finite numbers, got {action!r}"
             )
-        session, i = self.session, self._index
-        try:
-            command = self._command(np.clip(action, self.action_space.low, self.action_space.high))
-            session.advance(i, command)
-        except SimulationDiverged as exc:
+        return self._command(np.clip(action, self.action_space.low, self.action_space.high))
+
+    def finish_step(
+        self, error: SimulationDiverged | None
+    ) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """What :meth:`step` returns once the session has advanced through this step's
+        sample period, or stopped with ``error``."""
+        if error is not None:
             self._done = True
-            info = {**self._info(), "diverged": str(exc), "summary": summary(exc.trace)}
+            info = {**self._info(), "diverged": str(error), "summary": summary(error.trace)}
             return self._obs(), -self._penalty(), True, False, info
+        session, i = self.session, self._index
         self._index = i + 1
         truncated = self._index >= self.config.n_samples
         if truncated:
@@ -245,6 +260,16 @@ class GuidanceEnv(gym.Env):
         reward = -sum(self.weights[k] * v for k, v in terms.items())
         info.update({f"reward_{k}": -self.weights[k] * v for k, v in terms.items()})
         return self._obs(), float(reward), False, truncated, info
+
+    @property
+    def observation(self):
+        """What the session's policy sees at the current sample (``skillsim.policy``)."""
+        return self._observation
+
+    @property
+    def index(self) -> int:
+        """The sample the next step acts at."""
+        return self._index
 
     # --- helpers ----------------------------------------------------------------------------
 

@@ -1,12 +1,15 @@
-"""Speed of skill transfer and of the guided loop.
+"""Speed of skill transfer, of the guided loop and of batched lock-step trials.
 
     python benchmarks/bench_guidance.py [--repeats 3]
 
-Prints one table (medians over the repeats, one thread for torch and numpy):
+Prints one table with each goal of issue 12 beside its measured value (one thread for torch
+and numpy; the loop variants run interleaved, ``--repeats`` rounds, best round each):
 * one transfer iteration on a 600-sample window: the paper's (forward + backward through
   SkillNet) and the product's (minimum-jerk step + projection + SkillNet's judgement);
 * the real-time factor of a 60 s left-hand squiggly run unguided, with ``skill`` guidance
-  (the default of ``skillsim run``) and with ``paper`` guidance, side by side.
+  (the default of ``skillsim run``) and with ``paper`` guidance, and their ratios;
+* 16 guided 20 s trials (``skill``; and the six policies of ``skillsim compare``, left and
+  right hands) as one batch (``skillsim.batch``) against one after another.
 """
 
 from __future__ import annotations
@@ -22,9 +25,13 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import torch
 
 from skillsim import mentors
+from skillsim.batch import BatchSession
 from skillsim.guidance import load_skillnet
 from skillsim.session import Session, SessionConfig, trial_config
 from skillsim.transfer import PaperTransferConfig, SkillTransferConfig, Transfer, make_transfer
+
+#: the policies of ``skillsim compare``'s default
+COMPARED = ("none", "paper", "skill", "damping", "canceller", "fixture")
 
 
 def left_squiggly(duration_s: float | None = None, guidance: str = "none") -> SessionConfig:
@@ -65,6 +72,7 @@ def main() -> None:
                 model, mentor, window, lambda k: PaperTransferConfig(iterations=k), args.repeats
             ),
             "ms",
+            "",
         ),
         (
             "skill transfer: one iteration (step, projection, SkillNet)",
@@ -76,24 +84,72 @@ def main() -> None:
                 args.repeats,
             ),
             "ms",
+            "",
         ),
         (
             "skill transfer: one call with the default stops",
             call_ms(make_transfer(model, mentor, SkillTransferConfig()), window, args.repeats),
             "ms",
+            "",
         ),
     ]
-    factors = {}
-    for policy in ("none", "skill", "paper"):
-        walls = [
-            Session(left_squiggly(guidance=policy)).run().wall_seconds for _ in range(args.repeats)
-        ]
-        factors[policy] = 60.0 / statistics.median(walls)
-        rows.append((f"real-time factor, 60 s squiggly, guidance {policy}", factors[policy], "x"))
-    rows.append(("guided (skill) / unguided speed", factors["skill"] / factors["none"], "ratio"))
-    print(f"# {platform.processor() or platform.machine()}, torch {torch.__version__}, 1 thread")
-    for name, value, unit in rows:
-        print(f"{name:55s} {value:10.3f} {unit}")
+    runs = {
+        policy: (lambda policy=policy: Session(left_squiggly(guidance=policy)).run().wall_seconds)
+        for policy in ("none", "skill", "paper")
+    }
+    walls = best_of(args.repeats, runs)
+    factors = {policy: 60.0 / wall for policy, wall in walls.items()}
+    for policy, factor in factors.items():
+        rows.append((f"real-time factor, 60 s squiggly, guidance {policy}", factor, "x", ""))
+    for policy, goal in (("skill", 0.5), ("paper", 0.3)):
+        ratio = factors[policy] / factors["none"]
+        rows.append((f"{policy}-guided / unguided real-time factor", ratio, "ratio", goal))
+    for label, policies in (("skill", ["skill"]), ("mixed", list(COMPARED))):
+        configs = [
+            trial_config("squiggly", hand, guidance=policies[k % len(policies)], seed=k,
+                         duration_s=20.0)
+            for k, hand in enumerate(["left", "right"] * 8)
+        ]  # fmt: skip
+        walls = best_of(
+            args.repeats,
+            {
+                "alone": lambda configs=configs: one_after_another(configs),
+                "batch": lambda configs=configs: timed(BatchSession(configs).run),
+            },
+        )
+        speedup = walls["alone"] / walls["batch"]
+        rows.append((f"16 {label} trials of 20 s, one after another", walls["alone"], "s", ""))
+        rows.append((f"16 {label} trials of 20 s, one batch", walls["batch"], "s", ""))
+        goal = 3.0 if label == "skill" else ""
+        rows.append((f"16 {label} trials, batch speed-up", speedup, "ratio", goal))
+    print(f"# {platform.processor() or platform.machine()}, torch {torch.__version__}, 1 thread, "
+          f"best of {args.repeats} interleaved rounds")  # fmt: skip
+    print(f"{'measure':60s} {'value':>9s} {'unit':6s} {'goal':>6s}")
+    for name, value, unit, goal in rows:
+        verdict = "" if goal == "" else ("met" if value >= goal else "NOT met")
+        target = "" if goal == "" else f">= {goal:g}"
+        print(f"{name:60s} {value:9.3f} {unit:6s} {target:>6s} {verdict}")
+
+
+def timed(function) -> float:
+    """Wall time of ``function()``, s."""
+    started = time.perf_counter()
+    function()
+    return time.perf_counter() - started
+
+
+def one_after_another(configs: list[SessionConfig]) -> float:
+    """Wall time of the trials of ``configs`` run alone, one after the other, s."""
+    return timed(lambda: [Session(config).run() for config in configs])
+
+
+def best_of(repeats: int, variants: dict) -> dict[str, float]:
+    """Each variant's best wall time over ``repeats`` interleaved rounds, s."""
+    best = dict.fromkeys(variants, float("inf"))
+    for _ in range(repeats):
+        for name, run in variants.items():
+            best[name] = min(best[name], run())
+    return best
 
 
 if __name__ == "__main__":

@@ -1,10 +1,12 @@
-"""Speed of the haptic loop: real-time factor of a 60 s unguided squiggly run, and the cost
-per physics step of our loop against a bare ``mj_step`` loop on the same model.
+"""Speed of the haptic loop: a 60 s unguided squiggly run, the same run with a servo-rate
+impedance, and the cost per physics step of each against MuJoCo's own stepping.
 
-    python benchmarks/bench_loop.py [--repeats 5]
+    python benchmarks/bench_loop.py [--repeats 3]
 
-Prints one table; every figure is the median over the repeats. One core (MuJoCo steps on one
-thread; set OMP_NUM_THREADS=1 to keep numpy on one as well).
+Prints one table with each goal of issue 12 beside its measured value. The variants run
+interleaved, ``--repeats`` rounds, and each figure is the best round (the machines are
+shared and noisy). One core (MuJoCo steps on one thread; OMP_NUM_THREADS=1 keeps numpy on
+one as well).
 """
 
 from __future__ import annotations
@@ -12,7 +14,6 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import statistics
 import time
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -20,10 +21,8 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import mujoco
 import numpy as np
 
-from skillsim import scenario
 from skillsim.policy import GuidancePolicy, ImpedanceCommand
-from skillsim.session import Session, SessionConfig
-from skillsim.trainee import PROFILES
+from skillsim.session import Session, trial_config
 
 
 class HoldSpring(GuidancePolicy):
@@ -38,58 +37,65 @@ class HoldSpring(GuidancePolicy):
         return self.command_
 
 
+def best_of(repeats: int, variants: dict) -> dict[str, float]:
+    """Each variant's best wall time over ``repeats`` interleaved rounds, s."""
+    best = dict.fromkeys(variants, float("inf"))
+    for _ in range(repeats):
+        for name, run in variants.items():
+            best[name] = min(best[name], run())
+    return best
+
+
+def row(name: str, value: float, unit: str, goal: str = "", met: bool | None = None) -> str:
+    verdict = "" if met is None else ("met" if met else "NOT met")
+    return f"{name:46s} {value:10.2f} {unit:6s} {goal:>12s} {verdict:>8s}"
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
-    task = scenario.load("squiggly")
-    config = SessionConfig(scenario=task, hand_name="left", hand=task.hand(PROFILES["left"]))
+    config = trial_config("squiggly", "left", duration_s=60.0)
     steps = config.n_samples * config.sim.steps_per_sample
+    anchor = config.scenario.target(np.zeros(1))[0]
+    model_session = Session(config)
+    model, data = model_session.model, model_session.data
 
-    loop, setup = [], []
-    for _ in range(args.repeats):
+    def native() -> float:
+        mujoco.mj_resetData(model, data)
         started = time.perf_counter()
-        session = Session(config)
-        setup.append(time.perf_counter() - started)
-        loop.append(session.run().wall_seconds)
+        mujoco.mj_step(model, data, nstep=steps)
+        return time.perf_counter() - started
 
-    servo = []
-    for _ in range(args.repeats):
-        spring = HoldSpring(config.scenario.target(np.zeros(1))[0])
-        servo.append(Session(config, spring).run().wall_seconds)
-
-    model, data = session.model, session.data
-    bare, native = [], []
-    for _ in range(args.repeats):
+    def bare() -> float:
         mujoco.mj_resetData(model, data)
         started = time.perf_counter()
         for _ in range(steps):
             mujoco.mj_step(model, data)
-        bare.append(time.perf_counter() - started)
-        mujoco.mj_resetData(model, data)
-        started = time.perf_counter()
-        mujoco.mj_step(model, data, nstep=steps)
-        native.append(time.perf_counter() - started)
+        return time.perf_counter() - started
 
-    med = statistics.median
-    per_step = {
-        k: 1e6 * med(v) / steps for k, v in (("loop", loop), ("bare", bare), ("native", native))
-    }
-    print(f"# skillsim loop benchmark · {platform.processor() or platform.machine()} · "
-          f"mujoco {mujoco.__version__} · {args.repeats} repeats")  # fmt: skip
-    print(
-        f"60 s squiggly, left hand, no guidance: {config.n_samples} samples, {steps} physics steps"
+    walls = best_of(
+        args.repeats,
+        {
+            "unguided": lambda: Session(config).run().wall_seconds,
+            "impedance": lambda: Session(config, HoldSpring(anchor)).run().wall_seconds,
+            "bare": bare,
+            "native": native,
+        },
     )
-    print(f"{'measure':44s} {'value':>12s}")
-    print(f"{'real-time factor (loop only)':44s} {60.0 / med(loop):11.0f}x")
-    print(f"{'real-time factor (incl. model build)':44s} {60.0 / (med(loop) + med(setup)):11.0f}x")
-    print(f"{'session setup (compile, trainee signals)':44s} {1e3 * med(setup):10.1f} ms")
-    print(f"{'real-time factor with a servo-rate impedance':44s} {60.0 / med(servo):11.0f}x")
-    print(f"{'our loop, per physics step':44s} {per_step['loop']:9.2f} us")
-    print(f"{'  with the servo evaluating an impedance':44s} {1e6 * med(servo) / steps:9.2f} us")
-    print(f"{'bare mj_step Python loop, per step':44s} {per_step['bare']:9.2f} us")
-    print(f"{'native mj_step(nstep=...), per step':44s} {per_step['native']:9.2f} us")
-    print(f"{'ratio ours / bare mj_step loop':44s} {per_step['loop'] / per_step['bare']:11.2f}x")
+    per_step = {name: 1e6 * wall / steps for name, wall in walls.items()}
+    ratio = per_step["impedance"] / per_step["unguided"]
+    print(f"# skillsim loop benchmark · {platform.processor() or platform.machine()} · "
+          f"mujoco {mujoco.__version__} · best of {args.repeats} interleaved rounds")  # fmt: skip
+    print(f"60 s squiggly, left hand: {config.n_samples} samples, {steps} physics steps")
+    print(f"{'measure':46s} {'value':>10s} {'unit':6s} {'goal':>12s} {'':>8s}")
+    print(row("real-time factor, unguided", 60.0 / walls["unguided"], "x"))
+    print(row("real-time factor, servo-rate impedance", 60.0 / walls["impedance"], "x"))
+    print(row("per physics step, unguided", per_step["unguided"], "us"))
+    print(row("per physics step, servo-rate impedance", per_step["impedance"], "us"))
+    print(row("per physics step, bare mj_step Python loop", per_step["bare"], "us"))
+    print(row("per physics step, native mj_step(nstep=...)", per_step["native"], "us"))
+    print(row("impedance step / unguided step", ratio, "ratio", "<= 2", ratio <= 2.0))
 
 
 if __name__ == "__main__":

@@ -24,7 +24,7 @@ from collections.abc import Callable, Sequence
 import mujoco
 import numpy as np
 
-from skillsim.policy import GuidancePolicy, Observation, ServoCommand
+from skillsim.policy import GuidancePolicy, Observation, ServoBatch, ServoCommand
 from skillsim.session import Session, SessionConfig, SimulationDiverged, servo_law
 from skillsim.trace import Trace
 
@@ -221,9 +221,8 @@ def _servo_together(
         [(0.0, 0.0, 0.0) if d.last_encoder is None else d.last_encoder for d in devices]
     )
     velocity = np.array([d.velocity for d in devices])
-    servo_rate = [
-        (j, s.policy, s.policy.scalar_servo) for j, s in enumerate(group) if s.policy.servo_rate
-    ]
+    servo_rate, batches = _servo_laws(group)
+    times = np.array([s.data.time for s in group])
     # each trial's ctrl row: the motors' torques and the hand's command, written at once
     motors, hand = devices[0].motor_slice, group[0].hand_slice
     controls = np.zeros((steps, size_g, group[0].model.nu))
@@ -249,6 +248,9 @@ def _servo_together(
         started[:] = True
         last = encoder
         force = stiffness * (reference - encoder) - damping * velocity + offset
+        for rows, batch in batches:
+            force[rows] += batch.force(encoder[rows], velocity[rows], times[rows])
+        times = times + sim_dt  # MuJoCo's clock, advanced by mj_step2
         for j, policy, as_floats in servo_rate:
             if alive[j]:
                 try:
@@ -285,6 +287,8 @@ def _servo_together(
         for j, model, data, _, ctrl, _, _ in live:
             ctrl[:] = rows[j]
             mujoco.mj_step2(model, data)
+    for _, batch in batches:
+        batch.close()
     for j, session in enumerate(group):
         session._device_active = True
         devices[j].continue_servo(last[j].copy(), velocity[j].copy())
@@ -294,6 +298,26 @@ def _servo_together(
             session.trace.device_energy[indices[j]] = energy[j]
 
     return errors
+
+
+def _servo_laws(
+    group: list[Session],
+) -> tuple[list[tuple[int, GuidancePolicy, bool]], list[tuple[np.ndarray, ServoBatch]]]:
+    """The servo-rate laws of ``group``'s policies: those evaluated one by one (member,
+    policy, whether it takes floats), and the vectorised ones (the members' rows, its
+    :class:`ServoBatch`), one per policy class that has one."""
+    classes: dict[type, list[int]] = defaultdict(list)
+    for j, session in enumerate(group):
+        if session.policy.servo_rate:
+            classes[type(session.policy)].append(j)
+    singles, batches = [], []
+    for cls, members in classes.items():
+        batch = cls.servo_batch([group[j].policy for j in members])
+        if batch is None:
+            singles += [(j, group[j].policy, group[j].policy.scalar_servo) for j in members]
+        else:
+            batches.append((np.array(members), batch))
+    return singles, batches
 
 
 def _failure(session: Session, i: int, exc: Exception) -> SimulationDiverged:

@@ -106,6 +106,7 @@ class Device:
     ) -> None:
         self.model, self.data, self.config, self.rng = model, data, config, rng
         self._qpos = np.array([model.joint(j).qposadr[0] for j in JOINTS])
+        self._qpos_ids = self._qpos.tolist()
         self._dof = as_slice([model.joint(j).dofadr[0] for j in JOINTS])
         self._motors = as_slice([model.actuator(a).id for a in MOTORS])
         self._tip = model.site(TIP_SITE).id
@@ -134,7 +135,8 @@ class Device:
     # --- state -------------------------------------------------------------------------------
     def joint_angles(self) -> np.ndarray:
         """Phantom joint angles (q1, q2, q3), rad."""
-        yaw, shoulder, elbow = self.data.qpos[self._qpos]
+        qpos = self.data.qpos.tolist()
+        yaw, shoulder, elbow = (qpos[k] for k in self._qpos_ids)
         return np.array([yaw, shoulder, shoulder + elbow])
 
     def set_joint_angles(self, q: np.ndarray) -> None:

@@ -54,6 +54,7 @@ from skillsim.policy import (
     ImpedanceCommand,
     Observation,
     PracticeTrial,
+    ServoBatch,
     ServoCommand,
 )
 from skillsim.scenario import PATH_POINTS
@@ -230,6 +231,11 @@ class SkillGuidance(_TransferPolicy):
             ]
         return self._passive([self.novice_prob * f for f in force], velocity)
 
+    @classmethod
+    def servo_batch(cls, policies: list[GuidancePolicy]) -> ServoBatch | None:
+        # a subclass with its own law has no batch of it
+        return _SkillServoBatch(policies) if cls.servo_force is SkillGuidance.servo_force else None
+
     def _passive(self, force: list[float], velocity: tuple) -> tuple:
         """``force`` (3 floats, N) limited by the energy tank; updates the tank."""
         fx, fy, fz = force
@@ -244,6 +250,53 @@ class SkillGuidance(_TransferPolicy):
                 power = allowed
         self.tank = min(self.config.energy_tank_j, max(0.0, self.tank - power * self.sim_dt))
         return fx, fy, fz
+
+
+class _SkillServoBatch(ServoBatch):
+    """:meth:`SkillGuidance.servo_force` of G policies on (G, 3) arrays, row by row the same
+    arithmetic (inactive rows give zero and keep their state)."""
+
+    def __init__(self, policies: list[SkillGuidance]) -> None:
+        self.policies = policies
+        column = lambda name: np.array([getattr(p, name) for p in policies], dtype=float)  # noqa: E731
+        self.active = np.array([p.active for p in policies])[:, None]
+        self.voluntary, self.reference = column("voluntary"), column("reference")
+        self.stiffness, self.tank = column("stiffness"), column("tank")
+        self.spring = np.array([p.has_spring for p in policies])[:, None]
+        self.alpha, self.damping = column("voluntary_alpha")[:, None], column("damping")[:, None]
+        self.novice = column("novice_prob")[:, None]
+        self.capacity = np.array([p.config.energy_tank_j for p in policies])
+        self.dt = policies[0].sim_dt
+
+    def force(self, encoder: np.ndarray, velocity: np.ndarray, t: np.ndarray) -> np.ndarray:
+        active, dt = self.active, self.dt
+        voluntary = np.where(active, self.voluntary + self.alpha * (velocity - self.voluntary), 0)
+        self.voluntary = np.where(active, voluntary, self.voluntary)
+        self.reference = np.where(active, self.reference + self.voluntary * dt, self.reference)
+        force = self.damping * (self.voluntary - velocity)
+        if self.spring.any():
+            sprung = force + self.stiffness * (self.reference - encoder)
+            force = np.where(self.spring, sprung, force)
+        force = self.novice * force
+        power = np.add.reduce(force * velocity, axis=1)
+        cut = (power * dt > self.tank) & active[:, 0]
+        speed2 = np.add.reduce(velocity * velocity, axis=1)
+        allowed = self.tank / dt
+        shrink = cut & (speed2 > 1e-300)
+        if shrink.any():
+            excess = np.where(shrink, (power - allowed) / np.where(shrink, speed2, 1.0), 0.0)
+            force = np.where(shrink[:, None], force - excess[:, None] * velocity, force)
+            power = np.where(shrink, allowed, power)
+        drained = np.minimum(self.capacity, np.maximum(0.0, self.tank - power * dt))
+        self.tank = np.where(active[:, 0], drained, self.tank)
+        return np.where(active, force, 0.0)
+
+    def close(self) -> None:
+        for k, policy in enumerate(self.policies):
+            if self.active[k, 0]:
+                policy.voluntary = self.voluntary[k].tolist()
+                policy.reference = self.reference[k].tolist()
+                policy.tank = float(self.tank[k])
 
 
 class DampingGuidance(GuidancePolicy):
@@ -299,6 +352,11 @@ class TremorCanceller(GuidancePolicy):
 
     scalar_servo = True
 
+    @classmethod
+    def servo_batch(cls, policies: list[GuidancePolicy]) -> ServoBatch | None:
+        same = cls.servo_force is TremorCanceller.servo_force
+        return _CancellerServoBatch(policies) if same else None
+
     def servo_force(self, encoder: tuple, velocity: tuple, t: float) -> tuple:
         if self.memory is None:  # start the filter at rest on the current position
             self.memory = [(x, x, 0.0, 0.0) for x in encoder]
@@ -311,6 +369,38 @@ class TremorCanceller(GuidancePolicy):
             memory.append((x, x1, band, y1))
         self.memory = memory
         return tuple(force)
+
+
+class _CancellerServoBatch(ServoBatch):
+    """:meth:`TremorCanceller.servo_force` of G policies on (G, 3) arrays, row by row the
+    same arithmetic."""
+
+    def __init__(self, policies: list[TremorCanceller]) -> None:
+        self.policies = policies
+        self.started = np.array([p.memory is not None for p in policies])[:, None]
+        #: x[n-1], x[n-2], y[n-1], y[n-2], each (G, 3)
+        memory = np.array([np.zeros((3, 4)) if p.memory is None else p.memory for p in policies])
+        self.memory = [memory[:, :, m] for m in range(4)]
+        self.coefficients = [
+            np.array([p.coefficients[m] for p in policies])[:, None] for m in range(5)
+        ]
+        self.damping = np.array([p.config.damping_ns_m for p in policies])[:, None]
+        self.dt = policies[0].dt
+
+    def force(self, encoder: np.ndarray, velocity: np.ndarray, t: np.ndarray) -> np.ndarray:
+        x1, x2 = (np.where(self.started, m, encoder) for m in self.memory[:2])
+        y1, y2 = (np.where(self.started, m, 0.0) for m in self.memory[2:])
+        self.started = np.ones_like(self.started)
+        b0, b1, b2, a1, a2 = self.coefficients
+        band = b0 * encoder + b1 * x1 + b2 * x2 - a1 * y1 - a2 * y2
+        self.memory = [encoder, x1, band, y1]
+        return -self.damping * ((band - y1) / self.dt)
+
+    def close(self) -> None:
+        memory = np.stack(self.memory, axis=-1)  # (G, 3, 4)
+        for k, policy in enumerate(self.policies):
+            if self.started[k, 0]:
+                policy.memory = [tuple(row) for row in memory[k].tolist()]
 
 
 def closest_point(path: np.ndarray, position: np.ndarray) -> np.ndarray:

@@ -14,6 +14,8 @@ both are "higher is smoother" (values closer to zero).
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 TREMOR_BAND_HZ = (8.0, 12.0)
@@ -32,18 +34,38 @@ def detrend(x: np.ndarray) -> np.ndarray:
 def band_rms(x: np.ndarray, rate_hz: float, band_hz: tuple[float, float]) -> np.ndarray | float:
     """RMS displacement of ``x`` (..., N, D) in ``band_hz`` (inclusive), summed over the D
     axes; same unit as ``x``, shape (...). Detrended and Hann-tapered along N."""
+    return bands_rms(x, rate_hz, (band_hz,))[0]
+
+
+def bands_rms(
+    x: np.ndarray, rate_hz: float, bands_hz: tuple[tuple[float, float], ...]
+) -> list[np.ndarray | float]:
+    """:func:`band_rms` of ``x`` in each of ``bands_hz``, from one FFT."""
     x = np.asarray(x, dtype=float)
     if x.ndim == 1:
         x = x[:, None]
     n = x.shape[-2]
-    window = np.hanning(n)[:, None]
+    window, freqs, weight, window_power = _taper(n, rate_hz)
     spectrum = np.fft.rfft(detrend(x) * window, axis=-2)
+    out = []
+    for low, high in bands_hz:
+        in_band = (freqs >= low) & (freqs <= high)
+        power = np.sum(
+            weight[in_band, None] * np.abs(spectrum[..., in_band, :]) ** 2, axis=(-2, -1)
+        )
+        rms = np.sqrt(power / (n * window_power))
+        out.append(float(rms) if rms.ndim == 0 else rms)
+    return out
+
+
+@functools.cache
+def _taper(n: int, rate_hz: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """For N samples at ``rate_hz``: the Hann taper (N, 1), the rFFT frequencies, the
+    one-sided spectrum's weights (1 at DC and Nyquist, else 2) and sum(taper^2)."""
+    window = np.hanning(n)[:, None]
     freqs = np.fft.rfftfreq(n, 1.0 / rate_hz)
     weight = np.where((freqs == 0) | ((n % 2 == 0) & (freqs == freqs[-1])), 1.0, 2.0)
-    in_band = (freqs >= band_hz[0]) & (freqs <= band_hz[1])
-    power = np.sum(weight[in_band, None] * np.abs(spectrum[..., in_band, :]) ** 2, axis=(-2, -1))
-    rms = np.sqrt(power / (n * np.sum(window**2)))
-    return float(rms) if rms.ndim == 0 else rms
+    return window, freqs, weight, float(np.sum(window**2))
 
 
 def tremor_energy(x: np.ndarray, rate_hz: float) -> float:
@@ -54,6 +76,12 @@ def tremor_energy(x: np.ndarray, rate_hz: float) -> float:
 def noise_energy(x: np.ndarray, rate_hz: float) -> float:
     """Noise: RMS of ``x`` (N, 3) from 13 Hz to Nyquist (13-15 Hz at 30 Hz sampling)."""
     return band_rms(x, rate_hz, NOISE_BAND_HZ)
+
+
+def tremor_and_noise(x: np.ndarray, rate_hz: float) -> tuple[float, float]:
+    """(:func:`tremor_energy`, :func:`noise_energy`) of ``x`` (N, 3), from one FFT."""
+    tremor, noise = bands_rms(x, rate_hz, (TREMOR_BAND_HZ, NOISE_BAND_HZ))
+    return tremor, noise
 
 
 def approximate_entropy(x: np.ndarray, m: int = 2, r_factor: float = 0.2) -> float:

@@ -197,6 +197,12 @@ class GuidancePolicy:
         """The servo command until the next sample."""
         return ForceCommand(np.zeros(3))
 
+    @classmethod
+    def servo_batch(cls, policies: list[GuidancePolicy]) -> ServoBatch | None:
+        """The servo-rate law of ``policies`` (all of this class) for one sample period on
+        (G, 3) arrays, or None (a batch then calls each one's :meth:`servo_force`)."""
+        return None
+
     def transfer_window(self, observation: Observation) -> np.ndarray | None:
         """The window (T, 3) m that :meth:`command` will run a skill transfer on at
         ``observation``, or None. Policies that transfer override it and :meth:`supply` (and
@@ -212,6 +218,21 @@ class GuidancePolicy:
         """Extra tip force (3,) N at each physics step, from the encoder (3,) m, its filtered
         velocity (3,) m/s and the time t s."""
         return np.zeros(3)
+
+
+class ServoBatch:
+    """The servo-rate law of G policies of one class over one sample period on arrays
+    (``skillsim.batch``), each row what the policy's :meth:`GuidancePolicy.servo_force`
+    gives, bit for bit: :meth:`force` at every physics step, then :meth:`close` hands each
+    policy its state back."""
+
+    def force(self, encoder: np.ndarray, velocity: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """The forces (G, 3) N at encoder readings (G, 3) m, filtered velocities (G, 3) m/s
+        and times (G,) s."""
+        raise NotImplementedError
+
+    def close(self) -> None:
+        """Write the state back into the policies."""
 
 
 class NoGuidance(GuidancePolicy):

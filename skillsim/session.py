@@ -189,6 +189,8 @@ class Session:
             np.random.default_rng(seeds[1]),
         )
         self._hand_ctrl[:] = self.targets[0]
+        #: MuJoCo's count of bad-acceleration warnings (a live view)
+        self._unstable = self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC]
 
     def apparent_mass(self) -> np.ndarray:
         """Mass (3, 3) kg felt at the tip in the current pose: (J M^-1 J^T)^-1, hand included."""
@@ -268,13 +270,13 @@ class Session:
     def observe(self, i: int) -> Observation:
         """Record sample ``i`` of the state (encoder, true tip, intent, hand force, joints) and
         return what a policy sees."""
-        trace = self.trace
+        trace, device = self.trace, self.device
         mujoco.mj_forward(self.model, self.data)  # kinematics and forces at this sample
-        trace.measured[i] = self.device.read_encoder()
-        trace.true[i] = self.device.tip_position()
+        trace.measured[i] = device.read_encoder()
+        trace.true[i] = device.tip_xpos
         trace.intent[i] = self.trainee.intent
         trace.hand_force[i] = self._hand_force
-        trace.joint_angles[i] = self.device.joint_angles()
+        trace.joint_angles[i] = device.joint_angles()
         return Observation(i, trace.time[i], trace.measured[: i + 1])
 
     def advance(self, i: int, command: ServoCommand) -> None:
@@ -319,8 +321,8 @@ class Session:
             self._device_active = False
         self.device.restart_velocity()  # the filter starts afresh with the next servo law
         m, d, hand_ctrl = self.model, self.data, self._hand_ctrl
-        for k in range(self.config.sim.steps_per_sample):
-            hand_ctrl[:] = hand[k]
+        for row in hand:
+            hand_ctrl[:] = row
             mujoco.mj_step(m, d)
 
     def _step_guided(self, i: int, command: ServoCommand, hand: np.ndarray) -> None:
@@ -435,13 +437,15 @@ class Session:
         """The other guards, after sample period ``i``: MuJoCo's warning, a finite state, the
         joint speed limit and the tracking-error limit."""
         d, trace = self.data, self.trace
-        if d.warning[mujoco.mjtWarning.mjWARN_BADQACC].number > 0:
+        if self._unstable.number > 0:
             raise self._diverged(i, "MuJoCo reported an unstable acceleration")
-        if not (np.isfinite(d.qpos).all() and np.isfinite(d.qvel).all()):
+        speeds = d.qvel.tolist()
+        if not all(map(math.isfinite, d.qpos.tolist() + speeds)):
             raise self._diverged(i, "non-finite joint state")
-        if np.abs(d.qvel).max() > MAX_JOINT_SPEED:
+        if max(map(abs, speeds)) > MAX_JOINT_SPEED:
             raise self._diverged(i, f"joint speed above {MAX_JOINT_SPEED:g} rad/s")
-        if np.linalg.norm(trace.true[i] - trace.target[i]) > MAX_TRACKING_ERROR_M:
+        (tx, ty, tz), (gx, gy, gz) = trace.true[i].tolist(), trace.target[i].tolist()
+        if math.hypot(tx - gx, ty - gy, tz - gz) > MAX_TRACKING_ERROR_M:
             raise self._diverged(
                 i,
                 f"the stylus is more than {1e3 * MAX_TRACKING_ERROR_M:g} mm off the target: "

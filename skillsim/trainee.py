@@ -292,6 +292,8 @@ class Trainee:
                 )
         #: involuntary muscle force at every physics step, (n_steps, 3) N
         self.involuntary_force = involuntary
+        #: the same as a shift of the hand's set point, force / K, (n_steps, 3) m
+        self._involuntary_shift = involuntary / p.stiffness_n_m
         sdt = self.sim.sample_dt
         drift = np.zeros_like(self.targets)
         for amp, (low, high) in (
@@ -313,7 +315,7 @@ class Trainee:
         self.plan = self.targets + offset + drift
         self.plan[0] = self.targets[0]
         self._seen_error = np.zeros_like(self.targets)
-        self._correction = np.zeros(3)
+        self._correction = [0.0, 0.0, 0.0]
         self._intent = self.plan[0].copy()
         self._ramp = (np.arange(1, steps + 1) / steps)[:, None]
 
@@ -328,20 +330,25 @@ class Trainee:
         ``seen_tip`` is the stylus position the trainee sees at this sample (true position).
         """
         p, sdt = self.profile, self.sim.sample_dt
-        self._seen_error[index] = self.targets[index] - seen_tip
+        seen = self._seen_error
+        seen[index] = self.targets[index] - seen_tip
         delayed = (index - p.delay_s / sdt) if index > 0 else -1.0
-        if delayed >= 0:
+        if delayed >= 0:  # on floats: the arithmetic of three numbers, not of numpy
             low = int(delayed)
             frac = delayed - low
             high = min(low + 1, index)
-            error = (1 - frac) * self._seen_error[low] + frac * self._seen_error[high]
-            self._correction = self._correction + (sdt / p.correction_time_s) * error
+            gain = sdt / p.correction_time_s
+            self._correction = [
+                c + gain * ((1 - frac) * a + frac * b)
+                for c, a, b in zip(
+                    self._correction, seen[low].tolist(), seen[high].tolist(), strict=True
+                )
+            ]
         start = self._intent
         self._intent = self.plan[index + 1] + self._correction
         steps = self.sim.steps_per_sample
         ramp = start + self._ramp * (self._intent - start)
-        force = self.involuntary_force[index * steps : (index + 1) * steps]
-        return ramp + force / p.stiffness_n_m
+        return ramp + self._involuntary_shift[index * steps : (index + 1) * steps]
 
 
 #: command-line override -> (HandProfile field, factor from the CLI unit to SI)

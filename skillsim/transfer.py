@@ -303,8 +303,9 @@ class SkillTransfer(Transfer):
                 losses = [self.skill_loss(self.model(_as_batch(w)).features) for w in trainees]
             skill_scale = np.array([float(loss) or 1.0 for loss in losses])
         rate = self.rate_hz
-        tremor_goal = [min(metrics.tremor_energy(w, rate), self.mentor_tremor) for w in trainees]
-        noise_goal = [min(metrics.noise_energy(w, rate), self.mentor_noise) for w in trainees]
+        energies = [metrics.tremor_and_noise(w, rate) for w in trainees]
+        tremor_goal = [min(tremor, self.mentor_tremor) for tremor, _ in energies]
+        noise_goal = [min(noise, self.mentor_noise) for _, noise in energies]
         expert_before = self.expert_probabilities(trainees)
         current = trainee_mm.copy()
         expert_now = expert_before.copy()
@@ -329,12 +330,12 @@ class SkillTransfer(Transfer):
             expert_now[active] = self.expert_probabilities(enhanced)
             still = []
             for k, window in zip(active, enhanced, strict=True):
-                if (
+                gained = (
                     metrics.skill_enhancement(expert_before[k], expert_now[k])
                     >= cfg.target_gain_pct
-                    and metrics.tremor_energy(window, rate) <= tremor_goal[k]
-                    and metrics.noise_energy(window, rate) <= noise_goal[k]
-                ):
+                )
+                tremor, noise = metrics.tremor_and_noise(window, rate) if gained else (0, 0)
+                if gained and tremor <= tremor_goal[k] and noise <= noise_goal[k]:
                     reasons[k] = STOP_TARGET
                 elif iteration == cfg.max_iterations:
                     reasons[k] = STOP_CAP
@@ -398,7 +399,7 @@ def _project(x: np.ndarray, centre: np.ndarray, radius: float) -> np.ndarray:
     """``x`` (..., T, 3) with every point moved into the ball of ``radius`` around
     ``centre``'s point."""
     delta = x - centre
-    norm = np.linalg.norm(delta, axis=-1, keepdims=True)
+    norm = np.sqrt(np.add.reduce(delta * delta, axis=-1, keepdims=True))  # np.linalg.norm's
     scale = np.minimum(1.0, radius / np.maximum(norm, 1e-300))
     return centre + delta * scale
 

@@ -238,14 +238,22 @@ def _servo_together(
     total = np.zeros((size_g, 3))
     energy = np.zeros(size_g)
     peak = np.array([s._peak for s in group])
+    every_quantised = bool(quantised.all())
+    every_started = bool(started.all())
+    # J = jacp[:, dofs]: a view when the joints are MuJoCo's first three dofs
+    whole = dofs == list(range(jacobians.shape[2]))
     for step in range(steps):
-        for j, model, data, xpos, _, _, _ in live:
-            mujoco.mj_step1(model, data)
+        for j, model, data, xpos, _, jacobian, site in live:
+            mujoco.mj_step1(model, data)  # positions and velocities of this step, fresh
+            mujoco.mj_jacSite(model, data, jacobian, None, site)
             tip[j] = xpos
-        encoder = np.where(quantised, np.round(tip / unit) * unit, tip) + noise[step]
+        if every_quantised:
+            encoder = np.round(tip / unit) * unit + noise[step]
+        else:
+            encoder = np.where(quantised, np.round(tip / unit) * unit, tip) + noise[step]
         update = velocity + alpha * ((encoder - last) / sim_dt - velocity)
-        velocity = update if started.all() else np.where(started, update, 0.0)
-        started[:] = True
+        velocity = update if every_started else np.where(started, update, 0.0)
+        every_started = True
         last = encoder
         force = stiffness * (reference - encoder) - damping * velocity + offset
         for rows, batch in batches:
@@ -260,19 +268,18 @@ def _servo_together(
                 except Exception as exc:
                     fail(j, exc)
         size = np.sqrt(np.add.reduce(force * force, axis=1))
-        for j in np.flatnonzero(alive & ~np.isfinite(size)):
-            reason = f"non-finite device force command {force[j].tolist()}"
-            fail(j, FloatingPointError(reason))
+        if not np.isfinite(size).all():
+            for j in np.flatnonzero(alive & ~np.isfinite(size)):
+                reason = f"non-finite device force command {force[j].tolist()}"
+                fail(j, FloatingPointError(reason))
         over = size > limit
         if over.any():  # saturated, direction kept
             force[over] *= (limit[over] / size[over])[:, None]
             size[over] = limit[over]
-        if not alive.all():
+        if len(live) != alive.sum():
             live = [trial for trial, on in zip(trials, alive, strict=True) if on]
-        for _, model, data, _, _, jacobian, site in live:
-            mujoco.mj_jacSite(model, data, jacobian, None, site)
         # tau = J^T F as motor_torques does it: g = jacp^T F, then (g_yaw, g_sh - g_el, g_el)
-        columns = jacobians[:, :, dofs]
+        columns = jacobians if whole else jacobians[:, :, dofs]
         torques = (
             columns[:, 0] * force[:, 0, None]
             + columns[:, 1] * force[:, 1, None]

@@ -487,16 +487,25 @@ class Session:
         )
 
 
-def servo_law(command: ServoCommand) -> tuple[float, ...]:
+def servo_law(command: ServoCommand) -> list[float]:
     """``command`` as the servo's 12 floats: stiffness (3) N/m, reference (3) m, damping (3)
     N s/m and feed-forward force (3) N of F = K (reference - x_enc) - B v_enc + force (a
     :class:`ForceCommand` is its force with K = B = 0)."""
     if isinstance(command, ImpedanceCommand):
-        force = (0.0, 0.0, 0.0) if command.force is None else command.force
+        force = _NOTHING if command.force is None else command.force
         parts = (command.stiffness, command.reference, command.damping, force)
     else:
-        parts = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), command.force)
-    return tuple(float(x) for part in parts for x in np.broadcast_to(np.asarray(part, float), 3))
+        parts = (_NOTHING, _NOTHING, _NOTHING, command.force)
+    return [x for part in parts for x in _three(part)]
+
+
+_NOTHING = (0.0, 0.0, 0.0)
+
+
+def _three(values: Any) -> list[float]:
+    """``values`` as 3 floats (a scalar applies to all three axes)."""
+    array = np.asarray(values, dtype=float)
+    return (array if array.shape == (3,) else np.broadcast_to(array, 3)).tolist()
 
 
 def run(config: SessionConfig, progress: Callable[[int, int], None] | None = None) -> Trace:

@@ -191,11 +191,12 @@ class Device:
     def read_encoder(self) -> np.ndarray:
         """What the controller sees: the tip position quantised to the encoder resolution plus
         white sensor noise, (3,) m."""
-        position = self.data.site_xpos[self._tip]
+        position = self.tip_xpos.tolist()  # on floats: the same arithmetic, no numpy calls
         step = self.config.encoder_resolution_m
         if step > 0:
-            position = np.round(position / step) * step
-        return position + self.rng.normal(0.0, self.config.encoder_noise_m, 3)
+            position = [round(x / step) * step for x in position]
+        noise = self.rng.normal(0.0, self.config.encoder_noise_m, 3).tolist()
+        return np.array([x + n for x, n in zip(position, noise, strict=True)])
 
     def sense(self) -> np.ndarray:
         """One servo-rate reading, once per physics step: the encoder (3,) m. Updates

@@ -235,7 +235,8 @@ class GuidanceEnv(gym.Env):
             raise ValueError(
                 f"action: expected {self.action_space.shape} finite numbers, got {action!r}"
             )
-        return self._command(np.clip(action, self.action_space.low, self.action_space.high))
+        space = self.action_space
+        return self._command(np.minimum(np.maximum(action, space.low), space.high))  # a clip
 
     def finish_step(
         self, error: SimulationDiverged | None
@@ -294,16 +295,18 @@ class GuidanceEnv(gym.Env):
     def _reward_terms(self, sample: int, step: int) -> dict[str, float]:
         """The reward's terms: tracking and tremor of the encoder ``sample`` recorded after the
         action, force of the ``step`` just taken."""
-        trace = self.session.trace
-        error_mm = 1e3 * (trace.measured[sample] - trace.target[sample])
-        jerk_mm = np.zeros(3)
+        trace = self.session.trace  # on floats: three numbers each, no numpy
+        measured, target = trace.measured[sample].tolist(), trace.target[sample].tolist()
+        error_mm = [1e3 * (x - t) for x, t in zip(measured, target, strict=True)]
+        jerk_mm = [0.0, 0.0, 0.0]
         if sample >= 3:
-            x, j = trace.measured, sample
-            jerk_mm = 1e3 * (x[j] - 3 * x[j - 1] + 3 * x[j - 2] - x[j - 3])
+            rows = trace.measured[sample - 3 : sample + 1].tolist()  # x[j-3] ... x[j]
+            jerk_mm = [1e3 * (d - 3 * c + 3 * b - a) for a, b, c, d in zip(*rows, strict=True)]
+        force = trace.device_force[step].tolist()
         return {
-            "tracking": float(error_mm @ error_mm),
-            "tremor": float(jerk_mm @ jerk_mm),
-            "force": float(trace.device_force[step] @ trace.device_force[step]),
+            "tracking": sum(e * e for e in error_mm),
+            "tremor": sum(j * j for j in jerk_mm),
+            "force": sum(f * f for f in force),
         }
 
     def _penalty(self) -> float:
@@ -350,5 +353,5 @@ def observation_vector(session: Session, index: int) -> np.ndarray:
     step = session.targets[i + 1] - session.targets[i]
     norm = math.sqrt(float(step @ step))
     out[part["direction"]] = step / norm if norm > 0 else 0.0
-    np.clip(out, -OBSERVATION_BOUNDS, OBSERVATION_BOUNDS, out=out)
+    np.minimum(np.maximum(out, -OBSERVATION_BOUNDS, out=out), OBSERVATION_BOUNDS, out=out)
     return out.astype(np.float32)

@@ -7,7 +7,8 @@ import pytest
 
 from skillsim.batch import BatchInterrupted, BatchSession
 from skillsim.device import SimConfig
-from skillsim.policy import ForceCommand, GuidancePolicy
+from skillsim.guidance import SkillGuidance
+from skillsim.policy import ForceCommand, GuidanceConfig, GuidancePolicy
 from skillsim.session import Session, SimulationDiverged, trial_config
 from skillsim.trace import Trace
 
@@ -46,6 +47,7 @@ def test_a_batch_gives_each_trial_its_trace_alone():
         ("squiggly", "left", "paper"),
         ("squiggly", "right", "damping"),
         ("circle", "left", "canceller"),
+        ("squiggly", "right", "canceller"),
         ("squiggly", "left", "fixture"),
         ("squiggly", "right", "random"),
         ("circle", "right", "none"),
@@ -106,3 +108,16 @@ def test_the_trials_of_a_batch_share_a_time_base():
     slow = trial_config("squiggly", "left", duration_s=3.0, sim=SimConfig(sim_dt=1 / 660))
     with pytest.raises(ValueError, match="time base"):
         BatchSession([short, slow])
+
+
+def test_a_subclass_with_its_own_servo_law_is_not_batched_as_its_parent():
+    class Softer(SkillGuidance):
+        def servo_force(self, encoder, velocity, t):
+            return tuple(0.5 * f for f in super().servo_force(encoder, velocity, t))
+
+    policy = Softer(GuidanceConfig())
+    assert SkillGuidance.servo_batch([SkillGuidance(GuidanceConfig())]) is not None
+    assert Softer.servo_batch([policy]) is None
+    config = trial_config("squiggly", "left", guidance="skill", duration_s=3.0)
+    (batched,) = BatchSession([config], [Softer(GuidanceConfig())]).run()
+    assert_same_trace(batched, Session(config, Softer(GuidanceConfig())).run())

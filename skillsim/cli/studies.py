@@ -217,7 +217,7 @@ def course(out: Path | None, record: Path | None, mentor: str, **sizes: Any) -> 
     for folder in (out, record):
         if folder is not None:
             check_folder(folder)
-    total = len(course_mod.plan(config))
+    total = len(config.policies) * config.learners
     with terminal.progress("training", "courses", total) as update:
         rows = course_mod.sweep(config, out, record, progress=lambda done, _: update(done))
     if out is not None:  # the outputs first: nothing is computed between the sweep and them

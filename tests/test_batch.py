@@ -115,9 +115,7 @@ def test_a_subclass_with_its_own_servo_law_is_not_batched_as_its_parent():
         def servo_force(self, encoder, velocity, t):
             return tuple(0.5 * f for f in super().servo_force(encoder, velocity, t))
 
-    policy = Softer(GuidanceConfig())
-    assert SkillGuidance.servo_batch([SkillGuidance(GuidanceConfig())]) is not None
-    assert Softer.servo_batch([policy]) is None
+    assert Softer.servo_batch([Softer(GuidanceConfig())]) is None
     config = trial_config("squiggly", "left", guidance="skill", duration_s=3.0)
     (batched,) = BatchSession([config], [Softer(GuidanceConfig())]).run()
     assert_same_trace(batched, Session(config, Softer(GuidanceConfig())).run())

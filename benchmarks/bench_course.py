@@ -30,9 +30,12 @@ def practice_trial_s(policy: str) -> float:
     """Wall time of the first practice trial of a fresh novice learner's course under
     ``policy``, s (the pre-tests run first and are not timed)."""
     learner = LearnerCourse(CourseConfig(policies=(policy,)), policy, 0)
-    learner.pre_tests()
+    steps = learner.steps()
+    for _ in range(2):  # the pre-tests
+        learner.trial(next(steps))
+    practice = next(steps)
     started = time.perf_counter()
-    learner.practice()
+    learner.trial(practice)
     return time.perf_counter() - started
 
 

@@ -8,7 +8,7 @@ seeds and policies, one time base) sample by sample:
 * the sample period of every guided trial is stepped together: the encoder, its velocity
   filter, the impedance law, the force saturation and tau = J^T F are numpy over (N, 3)
   (servo-rate policies add their force trial by trial); MuJoCo steps each trial's own data;
-* a trial without guidance in a period moves its hand alone (``Session._step_unguided``).
+* a trial without guidance in a period moves its hand alone (``Session.step_unguided``).
 
 Every trial gives the trace it gives alone, bit for bit: the same random draws in the same
 order, and the same float operations (the arithmetic is elementwise; sums and SkillNet run
@@ -165,7 +165,7 @@ def advance_together(
         if session.guides(command):
             guided.append(k)
         else:
-            session._step_unguided(hands[k])
+            session.step_unguided(hands[k])
     if guided:
         failed = _servo_together(
             [sessions[k] for k in guided],
@@ -200,7 +200,7 @@ def _servo_together(
     alive = np.ones(size_g, dtype=bool)
 
     def fail(j: int, exc: Exception) -> None:
-        errors[j] = _failure(group[j], indices[j], exc)
+        errors[j] = group[j].stopped(indices[j], exc)
         alive[j] = False
 
     law = np.zeros((size_g, 12))
@@ -221,7 +221,7 @@ def _servo_together(
         [(0.0, 0.0, 0.0) if d.last_encoder is None else d.last_encoder for d in devices]
     )
     velocity = np.array([d.velocity for d in devices])
-    servo_rate, batches = _servo_laws(group)
+    singles, batches = _servo_laws(group)
     times = np.array([s.data.time for s in group])
     # each trial's ctrl row: the motors' torques and the hand's command, written at once
     motors, hand = devices[0].motor_slice, group[0].hand_slice
@@ -237,7 +237,7 @@ def _servo_together(
     tip = np.zeros((size_g, 3))
     total = np.zeros((size_g, 3))
     energy = np.zeros(size_g)
-    peak = np.array([s._peak for s in group])
+    peak = np.array([s.peak_force for s in group])
     every_quantised = bool(quantised.all())
     every_started = bool(started.all())
     # J = jacp[:, dofs]: a view when the joints are MuJoCo's first three dofs
@@ -259,11 +259,11 @@ def _servo_together(
         for rows, batch in batches:
             force[rows] += batch.force(encoder[rows], velocity[rows], times[rows])
         times = times + sim_dt  # MuJoCo's clock, advanced by mj_step2
-        for j, policy, as_floats in servo_rate:
+        for j in singles:
             if alive[j]:
                 try:
-                    force[j] += group[j]._servo_force(
-                        policy, as_floats, *encoder[j].tolist(), *velocity[j].tolist()
+                    force[j] += group[j].policy_servo_force(
+                        *encoder[j].tolist(), *velocity[j].tolist()
                     )
                 except Exception as exc:
                     fail(j, exc)
@@ -297,9 +297,7 @@ def _servo_together(
     for _, batch in batches:
         batch.close()
     for j, session in enumerate(group):
-        session._device_active = True
-        devices[j].continue_servo(last[j].copy(), velocity[j].copy())
-        session._peak = float(peak[j])
+        session.take_servo(last[j].copy(), velocity[j].copy(), float(peak[j]))
         if alive[j]:
             session.trace.device_force[indices[j]] = total[j] / steps
             session.trace.device_energy[indices[j]] = energy[j]
@@ -307,31 +305,20 @@ def _servo_together(
     return errors
 
 
-def _servo_laws(
-    group: list[Session],
-) -> tuple[list[tuple[int, GuidancePolicy, bool]], list[tuple[np.ndarray, ServoBatch]]]:
-    """The servo-rate laws of ``group``'s policies: those evaluated one by one (member,
-    policy, whether it takes floats), and the vectorised ones (the members' rows, its
+def _servo_laws(group: list[Session]) -> tuple[list[int], list[tuple[np.ndarray, ServoBatch]]]:
+    """The servo-rate laws of ``group``'s policies: the members whose law runs one by one
+    (``Session.policy_servo_force``), and the vectorised ones (the members' rows, a
     :class:`ServoBatch`), one per policy class that has one."""
     classes: dict[type, list[int]] = defaultdict(list)
     for j, session in enumerate(group):
         if session.policy.servo_rate:
             classes[type(session.policy)].append(j)
-    singles, batches = [], []
+    singles: list[int] = []
+    batches = []
     for cls, members in classes.items():
         batch = cls.servo_batch([group[j].policy for j in members])
         if batch is None:
-            singles += [(j, group[j].policy, group[j].policy.scalar_servo) for j in members]
+            singles += members
         else:
             batches.append((np.array(members), batch))
     return singles, batches
-
-
-def _failure(session: Session, i: int, exc: Exception) -> SimulationDiverged:
-    """What stops ``session`` at sample ``i`` for ``exc``, as ``Session._step_guided`` has it:
-    a divergence, or a user's policy's failure; a built-in policy's error propagates."""
-    if isinstance(exc, FloatingPointError):
-        return session._diverged(i, str(exc))
-    if session._user_policy:
-        return session._policy_failed(i, exc)
-    raise exc

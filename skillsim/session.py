@@ -226,12 +226,9 @@ class Session:
         exception raised in a user's policy, stops the run with the samples so far."""
         try:
             return self.policy.command(observation)
-        except FloatingPointError as exc:
-            raise self._diverged(observation.index, str(exc)) from None
         except Exception as exc:
-            if not self._user_policy:
-                raise
-            raise self._policy_failed(observation.index, exc) from exc
+            cause = None if isinstance(exc, FloatingPointError) else exc
+            raise self.stopped(observation.index, exc) from cause
 
     def start(self) -> Trace:
         """Begin the trial: the empty trace, the policy's reset. Then, for every sample ``i``,
@@ -287,7 +284,7 @@ class Session:
         if guided:
             self._step_guided(i, command, hand)
         else:
-            self._step_unguided(hand)
+            self.step_unguided(hand)
         self.end_period(i, guided)
 
     def guides(self, command: ServoCommand) -> bool:
@@ -314,7 +311,7 @@ class Session:
             trace.reference[i], trace.enhanced[i] = status.reference, status.enhanced
             trace.novice_prob[i], trace.deviation[i] = status.novice_prob, status.deviation_m
 
-    def _step_unguided(self, hand: np.ndarray) -> None:
+    def step_unguided(self, hand: np.ndarray) -> None:
         """One sample period with the motors off: only the hand actuators' commands (steps, 3)."""
         if self._device_active:
             self.device.apply_force(np.zeros(3))
@@ -335,8 +332,7 @@ class Session:
         self._device_active = True
         m, d, device = self.model, self.data, self.device
         steps, sim_dt = self.config.sim.steps_per_sample, self.config.sim.sim_dt
-        policy = self.policy if self.policy.servo_rate else None
-        as_floats = policy is not None and policy.scalar_servo
+        servo_rate = self.policy.servo_rate
         noise = device.encoder_noise(steps).tolist()
         hand_rows = hand.tolist()
         tip, jacp, site, dofs = device.tip_xpos, device.jacp, device.tip_id, device.joint_dofs
@@ -374,8 +370,8 @@ class Session:
                 fx = kx * (rx - ex) - bx * vx + ox
                 fy = ky * (ry - ey) - by * vy + oy
                 fz = kz * (rz - ez) - bz * vz + oz
-                if policy is not None:
-                    px, py, pz = self._servo_force(policy, as_floats, ex, ey, ez, vx, vy, vz)
+                if servo_rate:
+                    px, py, pz = self.policy_servo_force(ex, ey, ez, vx, vy, vz)
                     fx, fy, fz = fx + px, fy + py, fz + pz
                 size = math.sqrt(fx * fx + fy * fy + fz * fz)
                 if not math.isfinite(size):
@@ -390,34 +386,47 @@ class Session:
                 peak = max(peak, size)
                 hand_ctrl[:] = hand_rows[k]
                 mujoco.mj_step2(m, d)
-        except FloatingPointError as exc:
-            raise self._diverged(i, str(exc)) from None
         except Exception as exc:
-            if not self._user_policy:
-                raise
-            raise self._policy_failed(i, exc) from exc
+            cause = None if isinstance(exc, FloatingPointError) else exc
+            raise self.stopped(i, exc) from cause
         finally:
             last = np.array([lx, ly, lz]) if started else None
-            device.continue_servo(last, np.array([vx, vy, vz]))
-            self._peak = peak
+            self.take_servo(last, np.array([vx, vy, vz]), peak)
         self.trace.device_force[i] = (tx / steps, ty / steps, tz / steps)
         self.trace.device_energy[i] = energy
 
-    def _servo_force(
-        self,
-        policy: GuidancePolicy,
-        as_floats: bool,
-        ex: float,
-        ey: float,
-        ez: float,
-        vx: float,
-        vy: float,
-        vz: float,
+    def stopped(self, i: int, exc: Exception) -> SimulationDiverged:
+        """What an exception ``exc`` raised while stepping sample period ``i`` stops the run
+        with: a floating-point failure is a divergence, an error in a user's policy a
+        :class:`PolicyFailed`; a built-in policy's error is re-raised as it is."""
+        if isinstance(exc, FloatingPointError):
+            return self._diverged(i, str(exc))
+        if not self._user_policy:
+            raise exc
+        return self._policy_failed(i, exc)
+
+    def take_servo(
+        self, last_encoder: np.ndarray | None, velocity: np.ndarray, peak: float
+    ) -> None:
+        """Take back the servo's state after a guided period: the last encoder reading (3,)
+        m (None: none yet), the filtered velocity (3,) m/s and the peak force so far, N (a
+        batch, ``skillsim.batch``, steps the period outside the session)."""
+        self._device_active = True
+        self.device.continue_servo(last_encoder, velocity)
+        self._peak = peak
+
+    @property
+    def peak_force(self) -> float:
+        """The largest device force so far, N."""
+        return self._peak
+
+    def policy_servo_force(
+        self, ex: float, ey: float, ez: float, vx: float, vy: float, vz: float
     ) -> tuple:
         """The policy's servo-rate force (3 floats, N) at encoder (ex, ey, ez) m and velocity
         (vx, vy, vz) m/s; a policy that is not ``scalar_servo`` gets and returns arrays."""
-        t = self.data.time
-        if as_floats:
+        policy, t = self.policy, self.data.time
+        if policy.scalar_servo:
             return policy.servo_force((ex, ey, ez), (vx, vy, vz), t)
         force = policy.servo_force(np.array([ex, ey, ez]), np.array([vx, vy, vz]), t)
         return np.asarray(force, dtype=float).tolist()

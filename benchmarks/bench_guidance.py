@@ -23,6 +23,7 @@ import time
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import torch
+from timing import best_of
 
 from skillsim import mentors
 from skillsim.batch import BatchSession
@@ -141,15 +142,6 @@ def timed(function) -> float:
 def one_after_another(configs: list[SessionConfig]) -> float:
     """Wall time of the trials of ``configs`` run alone, one after the other, s."""
     return timed(lambda: [Session(config).run() for config in configs])
-
-
-def best_of(repeats: int, variants: dict) -> dict[str, float]:
-    """Each variant's best wall time over ``repeats`` interleaved rounds, s."""
-    best = dict.fromkeys(variants, float("inf"))
-    for _ in range(repeats):
-        for name, run in variants.items():
-            best[name] = min(best[name], run())
-    return best
 
 
 if __name__ == "__main__":

@@ -20,6 +20,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import mujoco
 import numpy as np
+from timing import best_of
 
 from skillsim.policy import GuidancePolicy, ImpedanceCommand
 from skillsim.session import Session, trial_config
@@ -35,15 +36,6 @@ class HoldSpring(GuidancePolicy):
 
     def command(self, observation):
         return self.command_
-
-
-def best_of(repeats: int, variants: dict) -> dict[str, float]:
-    """Each variant's best wall time over ``repeats`` interleaved rounds, s."""
-    best = dict.fromkeys(variants, float("inf"))
-    for _ in range(repeats):
-        for name, run in variants.items():
-            best[name] = min(best[name], run())
-    return best
 
 
 def row(name: str, value: float, unit: str, goal: str = "", met: bool | None = None) -> str:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -12,27 +14,14 @@ from skillsim.policy import ForceCommand, GuidanceConfig, GuidancePolicy
 from skillsim.session import Session, SimulationDiverged, trial_config
 from skillsim.trace import Trace
 
-#: every array a trace records
-RECORDED = (
-    "measured",
-    "true",
-    "intent",
-    "hand_force",
-    "device_force",
-    "joint_angles",
-    "reference",
-    "enhanced",
-    "novice_prob",
-    "deviation",
-    "device_energy",
-)
-
 
 def assert_same_trace(batched: Trace, alone: Trace) -> None:
-    """The two traces record the same samples, bit for bit."""
+    """The two traces record the same samples, bit for bit: every array of the trace."""
     assert len(batched.time) == len(alone.time)
-    for name in RECORDED:
-        np.testing.assert_array_equal(getattr(batched, name), getattr(alone, name), err_msg=name)
+    for field in dataclasses.fields(Trace):
+        value = getattr(alone, field.name)
+        if isinstance(value, np.ndarray):
+            np.testing.assert_array_equal(getattr(batched, field.name), value, err_msg=field.name)
     assert batched.peak_force_n == alone.peak_force_n
 
 

@@ -75,3 +75,13 @@ def test_a_damaged_cache_file_is_regenerated(tmp_path, monkeypatch):
     cached.write_bytes(cached.read_bytes()[:100])
     again = cohort.generate(SMALL)
     np.testing.assert_array_equal(first[0].positions, again[0].positions)
+
+
+def test_a_batch_of_cohort_trials_is_each_trial_alone():
+    jobs = [
+        (cohort.sample_profile(kind, np.random.default_rng(k)), task, 2.0, 100 + k)
+        for k, (kind, task) in enumerate([("expert", "squiggly"), ("novice", "circle")] * 2)
+    ]
+    batched = cohort._run_batch(jobs)
+    for job, positions in zip(jobs, batched, strict=True):
+        np.testing.assert_array_equal(positions, cohort.simulate(*job).astype(np.float32))

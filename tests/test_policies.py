@@ -193,3 +193,18 @@ def test_a_session_runs_once():
 def test_compare_rejects_empty_or_repeated_names(capsys, args, message):
     code, _, err = run_cli(["compare", "--seeds", "1", *args], capsys)
     assert code == 2 and message in err
+
+
+def test_compare_in_batches_gives_the_rows_of_runs_alone():
+    from skillsim import compare
+
+    config = compare.CompareConfig(
+        policies=("none", "skill", "damping"), seeds=2, duration_s=3.0, workers=1, batch=4
+    )
+    rows = compare.run(config)
+    alone = [
+        compare.trial(policy, config.guidance, "squiggly", "left", seed, 3.0)
+        for policy in config.policies
+        for seed in range(2)
+    ]
+    assert rows == alone

@@ -170,6 +170,8 @@ def rowwise_expert_prob(model: SkillNet, x: torch.Tensor) -> torch.Tensor:
         return relu(rows(conv, norm(h)))
 
     with torch.no_grad():
+        if len(x) == 1:  # one row: the forward pass itself
+            return model(x).expert_prob
         spectrum = rows(lambda h: fft_block(h, model.config.log_floor_m), x)
         f1 = block(model.block1, spectrum)
         f3 = block(model.block3, block(model.block2, f1) + f1)

@@ -108,9 +108,11 @@ class Device:
         self._qpos = np.array([model.joint(j).qposadr[0] for j in JOINTS])
         self._qpos_ids = self._qpos.tolist()
         self._dof = as_slice([model.joint(j).dofadr[0] for j in JOINTS])
-        self._motors = as_slice([model.actuator(a).id for a in MOTORS])
-        self._tip = model.site(TIP_SITE).id
-        self._jacp = np.zeros((3, model.nv))
+        #: the motors' slice of ``data.ctrl`` (3, N m), the tip site's id, and the
+        #: translational Jacobian buffer that ``mj_jacSite`` fills, (3, nv)
+        self.motor_slice = as_slice([model.actuator(a).id for a in MOTORS])
+        self.tip_id = model.site(TIP_SITE).id
+        self.jacp = np.zeros((3, model.nv))
         #: the servo's period, s (one physics step), and the one-pole low-pass of the
         #: differentiated encoder at ``config.velocity_cutoff_hz``
         self._servo_dt = model.opt.timestep
@@ -119,18 +121,13 @@ class Device:
         self.velocity = np.zeros(3)
         self._last_encoder: np.ndarray | None = None
         # what the scalar servo loop (``skillsim.session``) reads directly, once per step
-        #: the tip site's id and its true position in MuJoCo's data, a live (3,) view
-        self.tip_id = self._tip
-        self.tip_xpos = data.site_xpos[self._tip]
-        #: the translational Jacobian buffer that ``mj_jacSite`` fills, (3, nv)
-        self.jacp = self._jacp
+        #: the tip's true position in MuJoCo's data, a live (3,) view
+        self.tip_xpos = data.site_xpos[self.tip_id]
         #: the Jacobian's columns of the yaw, shoulder and elbow joints, and the motors' ctrl
         #: indices (q1, q2, q3 order)
         self.joint_dofs = tuple(model.joint(j).dofadr[0] for j in JOINTS)
         self.motor_ids = tuple(model.actuator(a).id for a in MOTORS)
-        assert isinstance(self._motors, slice), "the motors are declared one after the other"
-        #: the motors' slice of ``data.ctrl`` (3, N m)
-        self.motor_slice = self._motors
+        assert isinstance(self.motor_slice, slice), "the motors are declared one after the other"
 
     # --- state -------------------------------------------------------------------------------
     def joint_angles(self) -> np.ndarray:
@@ -155,17 +152,17 @@ class Device:
 
     def tip_position(self) -> np.ndarray:
         """True tip position (3,) m (kept for evaluation; the controller sees the encoder)."""
-        return self.data.site_xpos[self._tip].copy()
+        return self.data.site_xpos[self.tip_id].copy()
 
     def jacobian(self) -> np.ndarray:
         """d(tip)/d(q1, q2, q3) at the current state, (3, 3) m/rad."""
-        mujoco.mj_jacSite(self.model, self.data, self._jacp, None, self._tip)
-        return self._jacp[:, self._dof] @ _PHANTOM_TO_MUJOCO
+        mujoco.mj_jacSite(self.model, self.data, self.jacp, None, self.tip_id)
+        return self.jacp[:, self._dof] @ _PHANTOM_TO_MUJOCO
 
     def tip_velocity(self) -> np.ndarray:
         """True tip velocity (3,) m/s."""
-        mujoco.mj_jacSite(self.model, self.data, self._jacp, None, self._tip)
-        return self._jacp @ self.data.qvel
+        mujoco.mj_jacSite(self.model, self.data, self.jacp, None, self.tip_id)
+        return self.jacp @ self.data.qvel
 
     @property
     def velocity_alpha(self) -> float:
@@ -231,13 +228,13 @@ class Device:
             raise FloatingPointError(f"non-finite device force command {force}")
         if magnitude > self.config.max_force_n:
             force = force * (self.config.max_force_n / magnitude)
-        self.data.ctrl[self._motors] = self.jacobian().T @ force
+        self.data.ctrl[self.motor_slice] = self.jacobian().T @ force
         return force
 
     def applied_force(self) -> np.ndarray:
         """Tip force (3,) N that the motors' actual torques produce, F = J^-T tau (valid after
         MuJoCo computed the actuator forces, e.g. after ``mj_forward``)."""
-        torque = self.data.actuator_force[self._motors]
+        torque = self.data.actuator_force[self.motor_slice]
         return np.linalg.solve(self.jacobian().T, torque)
 
 

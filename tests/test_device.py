@@ -8,7 +8,7 @@ import pytest
 
 from skillsim import kinematics
 from skillsim.config import ConfigError, SkillsimError
-from skillsim.device import Device, DeviceConfig, SimConfig
+from skillsim.device import Device, DeviceConfig, SimConfig, motor_torques
 from skillsim.resources import model_path
 from tests.conftest import MAX_FORCE_N, random_valid_angles
 
@@ -110,3 +110,19 @@ def test_tip_velocity_is_the_time_derivative_of_the_tip_position():
     mujoco.mj_integratePos(m, d.qpos, d.qvel, dt)
     mujoco.mj_kinematics(m, d)
     np.testing.assert_allclose((device.tip_position() - before) / dt, velocity, rtol=1e-5)
+
+
+def test_the_servo_loops_torques_are_the_reference_j_transpose_f():
+    """``motor_torques`` (the scalar servo's tau = J^T F) against ``apply_force``'s matrix
+    product, in random poses and directions."""
+    device = make_device()
+    rng = np.random.default_rng(2)
+    for q, u in zip(random_valid_angles(rng, 100), directions(rng, 100), strict=True):
+        device.set_joint_angles(q)
+        force = rng.uniform(0, 8) * u
+        mujoco.mj_jacSite(device.model, device.data, device.jacp, None, device.tip_id)
+        scalar = motor_torques(device.jacp.tolist(), device.joint_dofs, tuple(force.tolist()))
+        device.apply_force(force)
+        np.testing.assert_allclose(
+            scalar, device.data.ctrl[device.motor_slice], rtol=1e-12, atol=1e-15
+        )

@@ -260,6 +260,7 @@ class _SkillServoBatch(ServoBatch):
         self.policies = policies
         column = lambda name: np.array([getattr(p, name) for p in policies], dtype=float)  # noqa: E731
         self.active = np.array([p.active for p in policies])[:, None]
+        self.every_active = bool(self.active.all())
         self.voluntary, self.reference = column("voluntary"), column("reference")
         self.stiffness, self.tank = column("stiffness"), column("tank")
         self.spring = np.array([p.has_spring for p in policies])[:, None]
@@ -268,28 +269,35 @@ class _SkillServoBatch(ServoBatch):
         self.capacity = np.array([p.config.energy_tank_j for p in policies])
         self.dt = policies[0].sim_dt
 
+    def _where(self, new: np.ndarray, old: np.ndarray | float) -> np.ndarray:
+        """``new`` in the active rows, ``old`` in the others (``new`` itself when all are
+        active, as they are once every trial has had its first transfer)."""
+        if self.every_active:
+            return new
+        active = self.active if np.ndim(new) == 2 else self.active[:, 0]
+        return np.where(active, new, old)
+
     def force(self, encoder: np.ndarray, velocity: np.ndarray, t: np.ndarray) -> np.ndarray:
-        active, dt = self.active, self.dt
-        voluntary = np.where(active, self.voluntary + self.alpha * (velocity - self.voluntary), 0)
-        self.voluntary = np.where(active, voluntary, self.voluntary)
-        self.reference = np.where(active, self.reference + self.voluntary * dt, self.reference)
+        dt = self.dt
+        voluntary = self.voluntary + self.alpha * (velocity - self.voluntary)
+        self.voluntary = self._where(voluntary, self.voluntary)
+        self.reference = self._where(self.reference + self.voluntary * dt, self.reference)
         force = self.damping * (self.voluntary - velocity)
         if self.spring.any():
             sprung = force + self.stiffness * (self.reference - encoder)
             force = np.where(self.spring, sprung, force)
         force = self.novice * force
         power = np.add.reduce(force * velocity, axis=1)
-        cut = (power * dt > self.tank) & active[:, 0]
         speed2 = np.add.reduce(velocity * velocity, axis=1)
         allowed = self.tank / dt
-        shrink = cut & (speed2 > 1e-300)
+        shrink = (power * dt > self.tank) & (speed2 > 1e-300) & self.active[:, 0]
         if shrink.any():
             excess = np.where(shrink, (power - allowed) / np.where(shrink, speed2, 1.0), 0.0)
             force = np.where(shrink[:, None], force - excess[:, None] * velocity, force)
             power = np.where(shrink, allowed, power)
         drained = np.minimum(self.capacity, np.maximum(0.0, self.tank - power * dt))
-        self.tank = np.where(active[:, 0], drained, self.tank)
-        return np.where(active, force, 0.0)
+        self.tank = self._where(drained, self.tank)
+        return self._where(force, 0.0)
 
     def close(self) -> None:
         for k, policy in enumerate(self.policies):

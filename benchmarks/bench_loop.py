@@ -66,12 +66,25 @@ def main() -> None:
             mujoco.mj_step(model, data)
         return time.perf_counter() - started
 
+    jacp, site = np.zeros((3, model.nv)), model_session.device.tip_id
+
+    def guided_floor() -> float:
+        """What MuJoCo does in a guided step, with no servo arithmetic at all."""
+        mujoco.mj_resetData(model, data)
+        started = time.perf_counter()
+        for _ in range(steps):
+            mujoco.mj_step1(model, data)
+            mujoco.mj_jacSite(model, data, jacp, None, site)
+            mujoco.mj_step2(model, data)
+        return time.perf_counter() - started
+
     walls = best_of(
         args.repeats,
         {
             "unguided": lambda: Session(config).run().wall_seconds,
             "impedance": lambda: Session(config, HoldSpring(anchor)).run().wall_seconds,
             "bare": bare,
+            "floor": guided_floor,
             "native": native,
         },
     )
@@ -87,6 +100,7 @@ def main() -> None:
     print(row("per physics step, servo-rate impedance", per_step["impedance"], "us"))
     print(row("per physics step, bare mj_step Python loop", per_step["bare"], "us"))
     print(row("per physics step, native mj_step(nstep=...)", per_step["native"], "us"))
+    print(row("per physics step, bare mj_step1+jacSite+step2", per_step["floor"], "us"))
     print(row("impedance step / unguided step", ratio, "ratio", "<= 2", ratio <= 2.0))
 
 

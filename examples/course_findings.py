@@ -91,8 +91,9 @@ def main(novice_folder: str, skilled_folder: str) -> None:
         pre, post, kept = rmse("none", "pre"), rmse("none", "post"), rmse("none", "retention")
         learned, retained = paired(pre, post), paired(pre, kept)
         fraction = retained[0] / learned[0] if learned[0] > 0 else math.nan
-        gain_t = paired(rmse("none", "pre", transfer, 1), rmse("none", "transfer", transfer))
-        relative_t = gain_t[0] / float(rmse("none", "pre", transfer, 1).mean())
+        pre_t = rmse("none", "pre", transfer, 1)
+        gain_t = paired(pre_t, rmse("none", "transfer", transfer))
+        relative_t = gain_t[0] / float(pre_t.mean())
         relative_p = retained[0] / float(pre.mean())
         lines += [
             "1. **Unguided practice.** Practice curve (mean over learners, mm): "

@@ -24,20 +24,16 @@ from collections.abc import Callable, Sequence
 import mujoco
 import numpy as np
 
+from skillsim.device import motor_torques
 from skillsim.policy import GuidancePolicy, Observation, ServoBatch, ServoCommand
-from skillsim.session import Session, SessionConfig, SimulationDiverged, servo_law
-from skillsim.trace import Trace
-
-#: what a trial of a batch ends with: its trace, or the error that stopped it (which
-#: carries the samples before it)
-Outcome = Trace | SimulationDiverged
+from skillsim.session import Ended, Session, SessionConfig, SimulationDiverged, servo_law
 
 
 class BatchInterrupted(KeyboardInterrupt):
     """Ctrl-C or SIGTERM stopped :meth:`BatchSession.run`; ``outcomes`` holds each trial's
     complete samples so far (or the error that had stopped it)."""
 
-    def __init__(self, message: str, outcomes: list[Outcome]) -> None:
+    def __init__(self, message: str, outcomes: list[Ended]) -> None:
         super().__init__(message)
         self.outcomes = outcomes
 
@@ -70,12 +66,12 @@ class BatchSession:
         policies = policies if policies is not None else [None] * len(configs)
         self.sessions = [Session(c, p) for c, p in zip(configs, policies, strict=True)]
 
-    def run(self, progress: Callable[[int, int], None] | None = None) -> list[Outcome]:
+    def run(self, progress: Callable[[int, int], None] | None = None) -> list[Ended]:
         """Simulate every trial; one outcome per trial, in order. ``progress(done, total)``
         is called every 30 samples."""
         sessions = self.sessions
         n = sessions[0].config.n_samples
-        outcomes: list[Outcome | None] = [None] * len(sessions)
+        outcomes: list[Ended | None] = [None] * len(sessions)
         active = []
         for k, session in enumerate(sessions):
             try:
@@ -159,21 +155,21 @@ def advance_together(
     error (a divergence, a user's policy's failure) or None. A built-in policy's error
     propagates."""
     errors: list[SimulationDiverged | None] = [None] * len(sessions)
-    guided, hands = [], {}
+    guided: dict[int, np.ndarray] = {}  # session -> its hand's commands
     for k, (session, i, command) in enumerate(zip(sessions, indices, commands, strict=True)):
-        hands[k] = session.begin_period(i)
+        hand = session.begin_period(i)
         if session.guides(command):
-            guided.append(k)
+            guided[k] = hand
         else:
-            session.step_unguided(hands[k])
+            session.step_unguided(hand)
     if guided:
-        failed = _servo_together(
+        stopped = _servo_together(
             [sessions[k] for k in guided],
             [indices[k] for k in guided],
             [commands[k] for k in guided],
-            [hands[k] for k in guided],
+            list(guided.values()),
         )
-        for k, error in zip(guided, failed, strict=True):
+        for k, error in zip(guided, stopped, strict=True):
             errors[k] = error
     for k, (session, i) in enumerate(zip(sessions, indices, strict=True)):
         if errors[k] is None:
@@ -198,10 +194,12 @@ def _servo_together(
     size_g = len(group)
     errors: list[SimulationDiverged | None] = [None] * size_g
     alive = np.ones(size_g, dtype=bool)
+    failed = False  # since ``live`` was last drawn from ``alive``
 
     def fail(j: int, exc: Exception) -> None:
+        nonlocal failed
         errors[j] = group[j].stopped(indices[j], exc)
-        alive[j] = False
+        alive[j], failed = False, True
 
     law = np.zeros((size_g, 12))
     for j, command in enumerate(commands):
@@ -228,20 +226,20 @@ def _servo_together(
     controls = np.zeros((steps, size_g, group[0].model.nu))
     controls[:, :, hand] = np.stack(hands, axis=1)
     jacobians = np.zeros((size_g, 3, group[0].model.nv))
-    dofs = list(devices[0].joint_dofs)
+    dofs = devices[0].joint_dofs
     trials = [
         (j, s.model, s.data, d.tip_xpos, s.data.ctrl, jacobians[j], d.tip_id)
         for j, (s, d) in enumerate(zip(group, devices, strict=True))
     ]
     live = [trial for trial, on in zip(trials, alive, strict=True) if on]
+    failed = False
     tip = np.zeros((size_g, 3))
     total = np.zeros((size_g, 3))
     energy = np.zeros(size_g)
     peak = np.array([s.peak_force for s in group])
     every_quantised = bool(quantised.all())
     every_started = bool(started.all())
-    # J = jacp[:, dofs]: a view when the joints are MuJoCo's first three dofs
-    whole = dofs == list(range(jacobians.shape[2]))
+    rows_of = jacobians.transpose(1, 2, 0)  # x, y, z rows of (nv, G), as motor_torques reads
     for step in range(steps):
         for j, model, data, xpos, _, jacobian, site in live:
             mujoco.mj_step1(model, data)  # positions and velocities of this step, fresh
@@ -258,7 +256,8 @@ def _servo_together(
         force = stiffness * (reference - encoder) - damping * velocity + offset
         for rows, batch in batches:
             force[rows] += batch.force(encoder[rows], velocity[rows], times[rows])
-        times = times + sim_dt  # MuJoCo's clock, advanced by mj_step2
+        if batches:
+            times = times + sim_dt  # MuJoCo's clock, advanced by mj_step2
         for j in singles:
             if alive[j]:
                 try:
@@ -276,17 +275,11 @@ def _servo_together(
         if over.any():  # saturated, direction kept
             force[over] *= (limit[over] / size[over])[:, None]
             size[over] = limit[over]
-        if len(live) != alive.sum():
+        if failed:
             live = [trial for trial, on in zip(trials, alive, strict=True) if on]
-        # tau = J^T F as motor_torques does it: g = jacp^T F, then (g_yaw, g_sh - g_el, g_el)
-        columns = jacobians if whole else jacobians[:, :, dofs]
-        torques = (
-            columns[:, 0] * force[:, 0, None]
-            + columns[:, 1] * force[:, 1, None]
-            + columns[:, 2] * force[:, 2, None]
-        )
-        torques[:, 1] -= torques[:, 2]
-        controls[step, :, motors] = torques
+            failed = False
+        torques = motor_torques(rows_of, dofs, force.T)
+        controls[step, :, motors] = np.stack(torques, axis=1)
         total += force
         energy += np.add.reduce(force * velocity, axis=1) * sim_dt
         peak = np.maximum(peak, size)

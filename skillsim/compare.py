@@ -26,7 +26,15 @@ from skillsim.guidance import load_skillnet
 from skillsim.jobs import SweepInterrupted, map_jobs
 from skillsim.outputs import write_folder, writing
 from skillsim.policy import GuidanceConfig, policy_factory
-from skillsim.session import Session, SessionConfig, SimulationDiverged, trial_config
+from skillsim.session import (
+    Ended,
+    Session,
+    SessionConfig,
+    SimulationDiverged,
+    ended_trace,
+    run_to_end,
+    trial_config,
+)
 from skillsim.skillnet.data import sliding_windows
 from skillsim.skillnet.model import expert_probability
 from skillsim.trace import Trace, summary
@@ -122,12 +130,11 @@ def _config(job: Job) -> SessionConfig:
     )
 
 
-def _row(job: Job, outcome: Trace | SimulationDiverged) -> dict[str, Any]:
+def _row(job: Job, outcome: Ended) -> dict[str, Any]:
     """The result row of the run ``job`` that ended with ``outcome``."""
     policy, guidance, _, hand, seed, _ = job
     diverged = str(outcome) if isinstance(outcome, SimulationDiverged) else None
-    trace = outcome.trace if isinstance(outcome, SimulationDiverged) else outcome
-    figures = measure(trace, guidance.weights)
+    figures = measure(ended_trace(outcome), guidance.weights)
     return {
         "policy": policy,
         "hand": hand,
@@ -152,11 +159,7 @@ def trial(
     and the ``status`` ("done" or "diverged")."""
     torch.set_num_threads(1)
     job = (policy, guidance, task, hand, seed, duration_s)
-    try:
-        outcome: Trace | SimulationDiverged = Session(_config(job)).run()
-    except SimulationDiverged as exc:
-        outcome = exc
-    return _row(job, outcome)
+    return _row(job, run_to_end(Session(_config(job))))
 
 
 def trials(jobs: list[Job]) -> list[dict[str, Any]]:

@@ -39,13 +39,17 @@ from skillsim.jobs import SweepInterrupted, map_jobs
 from skillsim.learning import Learner, LearnerConfig, starting_hand
 from skillsim.outputs import write_folder, write_json, writing
 from skillsim.policy import GuidanceConfig, GuidancePolicy, PracticeTrial, policy_factory
-from skillsim.session import Session, SessionConfig, SimulationDiverged
+from skillsim.session import (
+    Ended,
+    Session,
+    SessionConfig,
+    SimulationDiverged,
+    ended_trace,
+    run_to_end,
+)
 from skillsim.trace import Trace
 from skillsim.trainee import PROFILES
 
-PHASES = ("pre", "practice", "post", "retention", "transfer")
-#: the tests a summary compares, (phase, scenario role)
-TESTS = (("pre", "practice"), ("pre", "transfer"), ("post", "practice"))
 #: the learner's state and experience, as columns of trials.csv
 STATE = (
     "model_mass_gain",
@@ -81,7 +85,12 @@ COLUMNS = (
 class CourseConfig:
     """A course: every policy in ``policies`` trains ``learners`` learners of ``hand`` (a
     profile name, or ``cohort:expert`` / ``cohort:novice`` for a draw per learner) for
-    ``sessions`` x ``trials`` practice trials of ``trial_s`` s on ``scenario``."""
+    ``sessions`` x ``trials`` practice trials of ``trial_s`` s on ``scenario``.
+
+    The defaults are a quick course, protocol assumptions, not a published design: 4
+    learners, 2 sessions of 5 trials a day apart, one post-test, retention after 1 day (the
+    studies in ``docs/course`` set their own). ``trial_s`` is at least SkillNet's 20 s
+    window, so that every trial has a P(expert)."""
 
     policies: tuple[str, ...] = ("none", "fixture", "damping", "fading")
     hand: str = "novice"
@@ -210,13 +219,11 @@ class LearnerCourse:
         )
         return session_config, self.policy if guided else None, head
 
-    def record(
-        self, session: Session, outcome: Trace | SimulationDiverged, head: dict[str, Any]
-    ) -> dict[str, Any]:
+    def record(self, session: Session, outcome: Ended, head: dict[str, Any]) -> dict[str, Any]:
         """The second half of a trial: the learner learns from what ``session`` ended with
         (``outcome``: its trace, or the error that stopped it); its row, kept in ``rows``."""
         diverged = isinstance(outcome, SimulationDiverged)
-        trace = outcome.trace if diverged else outcome
+        trace = ended_trace(outcome)
         figures = measure(trace, self.config.guidance.weights)
         experienced = self.learner.learn(trace, session.trainee.apparent_mass)
         head = dict(head)
@@ -236,11 +243,7 @@ class LearnerCourse:
         """Run the trial ``step`` alone; the learner learns from it. Returns its row."""
         config, policy, head = self.prepare(step)
         session = Session(config, policy=policy)
-        try:
-            outcome: Trace | SimulationDiverged = session.run()
-        except SimulationDiverged as exc:
-            outcome = exc
-        return self.record(session, outcome, head)
+        return self.record(session, run_to_end(session), head)
 
     @property
     def practiced(self) -> int:
@@ -503,16 +506,21 @@ def markdown(summary: dict[str, Any], config: CourseConfig, complete: bool = Tru
 
 
 def write(
-    rows: list[dict[str, Any]], config: CourseConfig, out: Path, complete: bool = True
+    rows: list[dict[str, Any]],
+    config: CourseConfig,
+    out: Path,
+    complete: bool = True,
+    summary: dict[str, Any] | None = None,
 ) -> list[Path]:
     """``trials.csv``, ``summary.json``, ``summary.md``, ``learning_curves.png`` and
-    ``retention.png`` in the folder ``out``."""
+    ``retention.png`` in the folder ``out``; ``summary`` is :func:`summarize` of ``rows``
+    (computed here if not given)."""
     out.mkdir(parents=True, exist_ok=True)
     with writing(out / "trials.csv") as path, path.open("w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=COLUMNS)
         writer.writeheader()
         writer.writerows(rows)
-    summary = summarize(rows, config)
+    summary = summary if summary is not None else summarize(rows, config)
     resolved = {"config": to_dict(config), "complete": complete, **summary}
     write_json(out / "summary.json", resolved)
     with writing(out / "summary.md") as path:

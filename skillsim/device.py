@@ -117,7 +117,7 @@ class Device:
         #: differentiated encoder at ``config.velocity_cutoff_hz``
         self._servo_dt = model.opt.timestep
         self._velocity_alpha = 1.0 - np.exp(-2 * np.pi * config.velocity_cutoff_hz * self._servo_dt)
-        #: the encoder's filtered velocity at the last :meth:`sense`, (3,) m/s
+        #: the encoder's filtered velocity at the servo's last reading, (3,) m/s
         self.velocity = np.zeros(3)
         self._last_encoder: np.ndarray | None = None
         # what the scalar servo loop (``skillsim.session``) reads directly, once per step
@@ -171,12 +171,14 @@ class Device:
 
     @property
     def last_encoder(self) -> np.ndarray | None:
-        """The encoder reading of the last :meth:`sense`, (3,) m; None after a restart."""
+        """The servo's last encoder reading, (3,) m; None after a restart."""
         return self._last_encoder
 
-    def continue_servo(self, last_encoder: np.ndarray, velocity: np.ndarray) -> None:
-        """Take over the state of a servo loop run outside :meth:`sense`: its last encoder
-        reading (3,) m and filtered velocity (3,) m/s."""
+    def continue_servo(self, last_encoder: np.ndarray | None, velocity: np.ndarray) -> None:
+        """Take over the state of the servo loop (``skillsim.session``, ``skillsim.batch``)
+        after a sample period: its last encoder reading (3,) m (None: none yet) and the
+        velocity (3,) m/s, the encoder differentiated over each physics step and low-passed
+        (``velocity_alpha``: one pole at ``config.velocity_cutoff_hz``)."""
         self._last_encoder, self.velocity = last_encoder, velocity
 
     # --- sensing -----------------------------------------------------------------------------
@@ -195,22 +197,9 @@ class Device:
         noise = self.rng.normal(0.0, self.config.encoder_noise_m, 3).tolist()
         return np.array([x + n for x, n in zip(position, noise, strict=True)])
 
-    def sense(self) -> np.ndarray:
-        """One servo-rate reading, once per physics step: the encoder (3,) m. Updates
-        ``velocity``: the encoder differentiated over the step and low-passed (one pole at
-        ``config.velocity_cutoff_hz``); zero at the first reading after a restart."""
-        encoder = self.read_encoder()
-        if self._last_encoder is None:
-            self.velocity = np.zeros(3)
-        else:
-            raw = (encoder - self._last_encoder) / self._servo_dt
-            self.velocity = self.velocity + self._velocity_alpha * (raw - self.velocity)
-        self._last_encoder = encoder
-        return encoder
-
     def restart_velocity(self) -> None:
-        """Forget the encoder history (the servo paused): the next :meth:`sense` reports zero
-        velocity."""
+        """Forget the encoder history (the servo paused): the servo's next reading starts
+        the velocity filter at zero."""
         self._last_encoder = None
 
     # --- actuation ---------------------------------------------------------------------------
@@ -238,11 +227,13 @@ class Device:
         return np.linalg.solve(self.jacobian().T, torque)
 
 
-def motor_torques(jacp: list[list[float]], dofs: tuple[int, ...], force: tuple) -> tuple:
-    """tau = J^T F (3,) N m for the Phantom joints q1, q2, q3 from MuJoCo's translational
-    Jacobian rows ``jacp`` (3 lists of nv, m/rad), the joints' columns ``dofs`` and the tip force
-    ``force`` (3 floats, N), on Python floats (the 1 kHz path). J = jacp[:, dofs] @
-    ``_PHANTOM_TO_MUJOCO``, so tau = (g_yaw, g_shoulder - g_elbow, g_elbow) with g = jacp^T F."""
+def motor_torques(jacp, dofs: tuple[int, ...], force) -> tuple:
+    """tau = J^T F for the Phantom joints q1, q2, q3, N m: from MuJoCo's translational
+    Jacobian rows ``jacp`` (x, y, z rows of nv, m/rad), the joints' columns ``dofs`` and the
+    tip force ``force`` (x, y, z, N). J = jacp[:, dofs] @ ``_PHANTOM_TO_MUJOCO``, so
+    tau = (g_yaw, g_shoulder - g_elbow, g_elbow) with g = jacp^T F. On Python floats (the
+    1 kHz path: ``jacp.tolist()``), or elementwise on arrays: rows (nv, G) and forces (G,)
+    give torques (G,) each (a batch of trials, ``skillsim.batch``)."""
     fx, fy, fz = force
     rx, ry, rz = jacp
     a, b, c = dofs

@@ -264,6 +264,7 @@ class _SkillServoBatch(ServoBatch):
         self.voluntary, self.reference = column("voluntary"), column("reference")
         self.stiffness, self.tank = column("stiffness"), column("tank")
         self.spring = np.array([p.has_spring for p in policies])[:, None]
+        self.any_spring = bool(self.spring.any())
         self.alpha, self.damping = column("voluntary_alpha")[:, None], column("damping")[:, None]
         self.novice = column("novice_prob")[:, None]
         self.capacity = np.array([p.config.energy_tank_j for p in policies])
@@ -283,7 +284,7 @@ class _SkillServoBatch(ServoBatch):
         self.voluntary = self._where(voluntary, self.voluntary)
         self.reference = self._where(self.reference + self.voluntary * dt, self.reference)
         force = self.damping * (self.voluntary - velocity)
-        if self.spring.any():
+        if self.any_spring:
             sprung = force + self.stiffness * (self.reference - encoder)
             force = np.where(self.spring, sprung, force)
         force = self.novice * force

@@ -78,9 +78,14 @@ TWO_STATE: dict[str, tuple[float, float, float, float]] = {
     "joiner-smith-2008": (0.85, 0.11, 0.998, 0.021),
 }
 
-#: bounds of the internal model (mass gain, damping N s/m): those of the profile's fields
-MODEL_LOW = np.array([0.0, 0.0])
-MODEL_HIGH = np.array([1.5, 200.0])
+#: bounds of the internal model (mass gain, damping N s/m): the declared ranges of the
+#: profile's fields it sets
+MODEL_LOW, MODEL_HIGH = np.array(
+    [
+        HandProfile.__dataclass_fields__[name].metadata["bounds"][:2]
+        for name in ("feedforward_gain", "feedforward_damping_ns_m")
+    ]
+).T
 
 
 @dataclasses.dataclass(frozen=True)

@@ -327,9 +327,9 @@ class Session:
         mean applied force and the net energy fed into the stylus go into the trace.
 
         The servo runs on Python floats, not numpy 3-vectors (a numpy call costs more than the
-        arithmetic on three numbers); its arithmetic is that of :meth:`Device.sense` and
-        :meth:`Device.apply_force`, which remain the reference (``tests/test_session.py``)."""
-        self._device_active = True
+        arithmetic on three numbers); tau = J^T F is ``motor_torques``, checked against
+        :meth:`Device.apply_force` (``tests/test_device.py``), and the figures against those
+        of the numpy loop before it (``tests/test_figures.py``)."""
         m, d, device = self.model, self.data, self.device
         steps, sim_dt = self.config.sim.steps_per_sample, self.config.sim.sim_dt
         servo_rate = self.policy.servo_rate
@@ -515,6 +515,24 @@ def _three(values: Any) -> list[float]:
     """``values`` as 3 floats (a scalar applies to all three axes)."""
     array = np.asarray(values, dtype=float)
     return (array if array.shape == (3,) else np.broadcast_to(array, 3)).tolist()
+
+
+#: how a trial ended: its trace, or the error that stopped it (which carries the samples
+#: before it); what a sweep keeps of each trial (``skillsim.batch``, ``compare``, ``course``)
+Ended = Trace | SimulationDiverged
+
+
+def run_to_end(session: Session) -> Ended:
+    """Run ``session``: its trace, or the divergence (or policy failure) that stopped it."""
+    try:
+        return session.run()
+    except SimulationDiverged as exc:
+        return exc
+
+
+def ended_trace(ended: Ended) -> Trace:
+    """The samples of a trial that ended with ``ended``."""
+    return ended.trace if isinstance(ended, SimulationDiverged) else ended
 
 
 def run(config: SessionConfig, progress: Callable[[int, int], None] | None = None) -> Trace:

@@ -303,9 +303,10 @@ class SkillTransfer(Transfer):
                 losses = [self.skill_loss(self.model(_as_batch(w)).features) for w in trainees]
             skill_scale = np.array([float(loss) or 1.0 for loss in losses])
         rate = self.rate_hz
-        energies = [metrics.tremor_and_noise(w, rate) for w in trainees]
-        tremor_goal = [min(tremor, self.mentor_tremor) for tremor, _ in energies]
-        noise_goal = [min(noise, self.mentor_noise) for _, noise in energies]
+        goals = [  # tremor and noise energy at or below both N's and the mentor's
+            (min(tremor, self.mentor_tremor), min(noise, self.mentor_noise))
+            for tremor, noise in (metrics.tremor_and_noise(w, rate) for w in trainees)
+        ]
         expert_before = self.expert_probabilities(trainees)
         current = trainee_mm.copy()
         expert_now = expert_before.copy()
@@ -330,12 +331,7 @@ class SkillTransfer(Transfer):
             expert_now[active] = self.expert_probabilities(enhanced)
             still = []
             for k, window in zip(active, enhanced, strict=True):
-                gained = (
-                    metrics.skill_enhancement(expert_before[k], expert_now[k])
-                    >= cfg.target_gain_pct
-                )
-                tremor, noise = metrics.tremor_and_noise(window, rate) if gained else (0, 0)
-                if gained and tremor <= tremor_goal[k] and noise <= noise_goal[k]:
+                if self._reached(window, expert_before[k], expert_now[k], goals[k]):
                     reasons[k] = STOP_TARGET
                 elif iteration == cfg.max_iterations:
                     reasons[k] = STOP_CAP
@@ -355,6 +351,17 @@ class SkillTransfer(Transfer):
             )
             for k in range(count)
         ]
+
+    def _reached(
+        self, window: np.ndarray, expert_before: float, expert_now: float, goals: tuple
+    ) -> bool:
+        """Whether C ``window`` (T, 3) m meets the target: ``target_gain_pct`` points of
+        P(expert) gained, tremor and noise energy within ``goals``."""
+        gain = metrics.skill_enhancement(expert_before, expert_now)
+        if gain < self.config.target_gain_pct:
+            return False
+        tremor, noise = metrics.tremor_and_noise(window, self.rate_hz)
+        return tremor <= goals[0] and noise <= goals[1]
 
     def _skill_gradient(self, current_mm: np.ndarray) -> np.ndarray:
         """d L_skill / d C (T, 3), C in mm."""

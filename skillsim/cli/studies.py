@@ -220,8 +220,9 @@ def course(out: Path | None, record: Path | None, mentor: str, **sizes: Any) -> 
     total = len(config.policies) * config.learners
     with terminal.progress("training", "courses", total) as update:
         rows = course_mod.sweep(config, out, record, progress=lambda done, _: update(done))
-    if out is not None:  # the outputs first: nothing is computed between the sweep and them
-        fill_folder(out, lambda folder: course_mod.write(rows, config, folder))
+    summary = course_mod.summarize(rows, config)
+    if out is not None:
+        fill_folder(out, lambda folder: course_mod.write(rows, config, folder, summary=summary))
     if record is not None:
         fill_folder(record, lambda folder: course_mod.write_recordings(rows, config, folder))
-    terminal.print_text(course_mod.markdown(course_mod.summarize(rows, config), config))
+    terminal.print_text(course_mod.markdown(summary, config))

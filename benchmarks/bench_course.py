@@ -57,7 +57,7 @@ def main() -> None:
     print(f"{'skill / none, wall time':<44} {best['skill'] / best['none']:>9.1f}x")
     config = CourseConfig()
     started = time.perf_counter()
-    rows = course.run(config)
+    rows, _ = course.run(config)
     wall = time.perf_counter() - started
     simulated = len(rows) * config.trial_s
     print(f"{'default course: trials':<44} {len(rows):>10}")

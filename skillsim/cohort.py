@@ -29,6 +29,7 @@ spreads. Generated cohorts are cached on disk, keyed by their config.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
 import json
@@ -43,10 +44,11 @@ import numpy as np
 
 from skillsim import scenario
 from skillsim.batch import BatchSession
-from skillsim.config import bounded, check_bounds, require, to_dict
-from skillsim.jobs import Tracker, map_jobs, untracked
+from skillsim.config import SkillsimError, bounded, check_bounds, require, to_dict
+from skillsim.jobs import Backend, JobFailed, Tracker, run_jobs, untracked
+from skillsim.journal import Journal
 from skillsim.outputs import atomic
-from skillsim.resources import model_path, scenarios_dir
+from skillsim.resources import digest, model_path, scenarios_dir
 from skillsim.session import Session, SessionConfig, SimulationDiverged
 from skillsim.skillnet.data import Trial
 from skillsim.skillnet.model import EXPERT, NOVICE
@@ -214,11 +216,7 @@ def _simulator_fingerprint() -> str:
     package = Path(__file__).resolve().parent
     names = ("config", "kinematics", "scenario", "device", "trainee", "session", "batch", "cohort")
     files = [package / f"{n}.py" for n in names]
-    files += [model_path(), *sorted(scenarios_dir().glob("*.toml"))]
-    digest = hashlib.sha256()
-    for file in files:
-        digest.update(file.read_bytes())
-    return digest.hexdigest()
+    return digest([*files, model_path(), *sorted(scenarios_dir().glob("*.toml"))])
 
 
 def cache_key(config: CohortConfig) -> str:
@@ -246,32 +244,37 @@ def synthetic_sets(
     seed: int,
     subjects: int,
     test_subjects: int,
-    workers: int = 1,
+    backend: Backend | None = None,
     use_cache: bool = True,
     tracker: Tracker = untracked,
 ) -> dict[str, tuple[dict[str, object], list[Trial]]]:
-    """The :func:`synthetic_splits` simulated (or loaded from the cache): split -> (its
-    cohort's config as data, its trials). ``tracker(label, "trials", total)`` gives the
-    ``update(done)`` each cohort reports to."""
+    """The :func:`synthetic_splits` simulated on ``backend`` (or loaded from the cache):
+    split -> (its cohort's config as data, its trials). ``tracker(label, "trials", total)``
+    gives the ``update(done)`` each cohort reports to."""
     sets = {}
     for name, config in synthetic_splits(seed, subjects, test_subjects).items():
         with tracker(f"simulating {name} cohort", "trials", n_trials(config)) as update:
-            trials = generate(config, workers, lambda done, _: update(done), use_cache)
+            trials = generate(config, backend, lambda done, _: update(done), use_cache)
         sets[name] = (to_dict(config), trials)
     return sets
 
 
 def generate(
     config: CohortConfig,
-    workers: int = 1,
+    backend: Backend | None = None,
     progress: Callable[[int, int], None] | None = None,
     use_cache: bool = True,
 ) -> list[Trial]:
-    """Simulate every trial of the cohort (in ``workers`` processes) or load it from the cache.
+    """Simulate every trial of the cohort on ``backend`` (default: 2 local processes) or load
+    it from the cache. Each subject does ``trials_per_task`` trials of every task, with
+    ``config.hand``.
 
-    Each subject does ``trials_per_task`` trials of every task, with ``config.hand``.
-    """
-    path = cache_dir() / f"{cache_key(config)}.npz"
+    With the cache, the batches of trials that finish are kept in a journal beside the cache
+    file (``KEY.journal.jsonl``) until the cohort is complete, so an interrupted generation
+    goes on where it stopped the next time. A batch that fails twice raises
+    :class:`SkillsimError` once the others are done (and journaled)."""
+    key = cache_key(config)
+    path = cache_dir() / f"{key}.npz"
     people = subjects(config)
     plan = []
     for person in people:
@@ -289,14 +292,7 @@ def generate(
             positions = None  # a damaged cache file: simulate again and overwrite it
     if positions is None:
         jobs = [(hand, task, config.trial_s, seed) for _, task, _, hand, seed in plan]
-        batches = [jobs[k : k + BATCH] for k in range(0, len(jobs), BATCH)]
-        sizes = [len(batch) for batch in batches]
-        done = map_jobs(_run_batch, batches, workers, progress, sizes=sizes)
-        positions = [trial for batch in done for trial in batch]
-        if use_cache:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            with atomic(path) as tmp, tmp.open("wb") as fh:
-                np.savez_compressed(fh, **{f"trial_{i}": p for i, p in enumerate(positions)})
+        positions = _simulate(jobs, backend, progress, path if use_cache else None)
     return [
         Trial(
             positions=p.astype(float),
@@ -308,3 +304,37 @@ def generate(
         )
         for p, (person, task, rep, _, _) in zip(positions, plan, strict=True)
     ]
+
+
+def _simulate(
+    jobs: list[Job],
+    backend: Backend | None,
+    progress: Callable[[int, int], None] | None,
+    cache: Path | None,
+) -> list[np.ndarray]:
+    """The positions of every trial of ``jobs``, simulated in batches; with a ``cache`` path
+    (``KEY.npz``), journaled beside it (``KEY.journal.jsonl``) and then saved there."""
+    batches = [jobs[k : k + BATCH] for k in range(0, len(jobs), BATCH)]
+    sizes = [len(batch) for batch in batches]
+    key = None if cache is None else cache.stem
+    journal_path = None if cache is None else cache.with_name(f"{key}.journal.jsonl")
+    journaled = contextlib.nullcontext(None)
+    if journal_path is not None:
+        journaled = Journal(journal_path, {"cohort": key}, resume=True)
+    with journaled as journal:
+        done = run_jobs(_run_batch, batches, backend, progress, sizes, journal)
+        failed = [(k, out) for k, out in enumerate(done) if isinstance(out, JobFailed)]
+        if failed:
+            k, out = failed[0]
+            raise SkillsimError(
+                f"cohort: {len(failed)} of {len(batches)} batches of trials failed "
+                f"(batch {k}: {out.error}); the others are kept for the next run"
+            )
+        positions = [trial for batch in done for trial in batch]
+        if cache is not None:
+            cache.parent.mkdir(parents=True, exist_ok=True)
+            with atomic(cache) as tmp, tmp.open("wb") as fh:
+                np.savez_compressed(fh, **{f"trial_{i}": p for i, p in enumerate(positions)})
+    if journal_path is not None:
+        journal_path.unlink(missing_ok=True)  # the cache file holds it all now
+    return positions

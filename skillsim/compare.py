@@ -18,13 +18,15 @@ from typing import Any
 import numpy as np
 import torch
 
-from skillsim import interrupts, plots
+from skillsim import jobs as jobs_mod
+from skillsim import plots
 from skillsim import scenario as scenario_mod
 from skillsim.batch import BatchSession
 from skillsim.config import ConfigError
 from skillsim.guidance import load_skillnet
-from skillsim.jobs import SweepInterrupted, map_jobs
-from skillsim.outputs import write_folder, writing
+from skillsim.jobs import Backend, JobFailed, SweepInterrupted, run_jobs
+from skillsim.journal import Journal
+from skillsim.outputs import writing
 from skillsim.policy import GuidanceConfig, policy_factory
 from skillsim.session import (
     Ended,
@@ -73,7 +75,6 @@ class CompareConfig:
     seeds: int = 10
     scenario: str = "squiggly"
     duration_s: float | None = None
-    workers: int = 2
     first_seed: int = 0
     guidance: GuidanceConfig = dataclasses.field(default_factory=GuidanceConfig)
     #: runs stepped together in lock-step by one worker (``skillsim.batch``)
@@ -99,7 +100,7 @@ class CompareConfig:
 
 
 @functools.cache
-def _skillnet(weights: str):
+def skillnet(weights: str):
     """SkillNet from ``weights`` ("" = the shipped weights), loaded once per process."""
     return load_skillnet(weights or None)
 
@@ -110,7 +111,7 @@ def measure(trace: Trace, weights: str = "") -> dict[str, Any]:
     (None if shorter than one)."""
     figures = summary(trace)
     figures["expert_prob"] = None
-    model = _skillnet(weights)
+    model = skillnet(weights)
     window = model.config.window
     if len(trace.time) >= window:
         windows = sliding_windows(trace.measured, window, window)
@@ -141,6 +142,7 @@ def _row(job: Job, outcome: Ended) -> dict[str, Any]:
         "seed": seed,
         "status": "done" if diverged is None else "diverged",
         "diverged": diverged,
+        "error": None,
         "mean_novice_prob": figures["mean_novice_prob"],
         **{key: figures[key] for key in MEASURES},
     }
@@ -170,59 +172,86 @@ def trials(jobs: list[Job]) -> list[dict[str, Any]]:
     return [_row(job, outcome) for job, outcome in zip(jobs, outcomes, strict=True)]
 
 
-def run(
-    config: CompareConfig, progress: Callable[[int, int], None] | None = None
-) -> list[dict[str, Any]]:
-    """Every policy x hand x seed of ``config``, in ``config.workers`` processes. On an
-    interrupt, raises :class:`SweepInterrupted` whose ``results`` are the rows of every planned
-    run: those that finished, and the others with status "not run" and no figures."""
-    jobs = [
+def plan(config: CompareConfig) -> list[list[Job]]:
+    """The jobs of a comparison, policy-major: batches of ``config.batch`` runs."""
+    runs = [
         (policy, config.guidance, config.scenario, hand, config.first_seed + s, config.duration_s)
         for policy in config.policies
         for hand in config.hands
         for s in range(config.seeds)
     ]
-    batches = [jobs[k : k + config.batch] for k in range(0, len(jobs), config.batch)]
+    return [runs[k : k + config.batch] for k in range(0, len(runs), config.batch)]
+
+
+def _rows(batch: list[Job], output: list[dict[str, Any]] | JobFailed | None) -> list[dict]:
+    """The rows of one batch of runs: its output, or rows that say it failed or did not run."""
+    if isinstance(output, list):
+        return output
+    status, error = ("not run", None) if output is None else ("failed", output.error)
+    return [not_run(policy, hand, seed, status, error) for policy, _, _, hand, seed, _ in batch]
+
+
+def run(
+    config: CompareConfig,
+    backend: Backend | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    journal: Journal | None = None,
+) -> list[dict[str, Any]]:
+    """Every policy x hand x seed of ``config`` on ``backend`` (default: 2 local processes),
+    one row each; the runs of a batch that failed twice have status "failed" and its
+    ``error``. With a ``journal``, batches it has are not run again and each finished one is
+    recorded. On an interrupt, raises :class:`SweepInterrupted` whose ``results`` are the rows
+    of every planned run: those that finished, and the others with status "not run"."""
+    batches = plan(config)
     sizes = [len(batch) for batch in batches]
     try:
-        done = map_jobs(trials, batches, config.workers, progress, sizes=sizes)
+        done = run_jobs(trials, batches, backend, progress, sizes, journal)
     except SweepInterrupted as exc:
         exc.results = [
-            row if rows is not None else not_run(policy, hand, seed)
-            for rows, batch in zip(exc.results, batches, strict=True)
-            for row, (policy, _, _, hand, seed, _) in zip(
-                rows or [None] * len(batch), batch, strict=True
-            )
+            row
+            for batch, out in zip(batches, exc.results, strict=True)
+            for row in _rows(batch, out)
         ]
         raise
-    return [row for rows in done for row in rows]
+    return [row for batch, out in zip(batches, done, strict=True) for row in _rows(batch, out)]
 
 
 def sweep(
-    config: CompareConfig, out: Path | None, progress: Callable[[int, int], None] | None = None
-) -> list[dict[str, Any]]:
-    """:func:`run`, then :func:`write` the rows into the folder ``out`` (None: nowhere). An
-    interrupted sweep writes the rows it has (marked incomplete) and raises a
+    config: CompareConfig,
+    out: Path | None,
+    backend: Backend | None = None,
+    resume: bool = False,
+    progress: Callable[[int, int], None] | None = None,
+) -> tuple[list[dict[str, Any]], list[Path]]:
+    """:func:`run`, journaled in the folder ``out`` (None: nowhere), then :func:`write` the rows
+    there; ``resume`` goes on from the journal there. Returns the rows and the files written.
+    An interrupted sweep writes the rows it has (marked incomplete) and raises a
     ``KeyboardInterrupt`` that says so."""
-    try:
-        rows = run(config, progress)
-    except SweepInterrupted as exc:
-        partial = exc.results
-        finished = sum(r["status"] != "not run" for r in partial)
-        kept = "nothing written (no --out)"
+    with jobs_mod.journal_for(out, jobs_mod.identity("compare", config), resume) as journal:
+        try:
+            rows = run(config, backend, progress, journal)
+        except SweepInterrupted as exc:
+            partial = exc.results
+            finished = sum(r["status"] != "not run" for r in partial)
+            head = f"{finished} of {len(partial)} runs finished"
+            writes = []
+            if out is not None:
+                kept = f"{out / 'results.csv'} keeps them, marked incomplete"
+                writes.append((out, lambda folder: write(partial, config, folder), kept))
+            jobs_mod.keep_interrupted(exc, head, writes, journal)
+        written = []
         if out is not None:
-            with interrupts.held():
-                write_folder(out, lambda folder: write(partial, config, folder))
-            kept = f"{out / 'results.csv'} keeps them, marked incomplete"
-        message = f"{finished} of {len(partial)} runs finished; {kept}"
-        raise KeyboardInterrupt(message) from exc.__cause__
-    return rows
+            written = jobs_mod.publish(out, lambda folder: write(rows, config, folder), journal)
+    return rows, written
 
 
-def not_run(policy: str, hand: str, seed: int) -> dict[str, Any]:
-    """The row of a run that an interrupt kept from running."""
+def not_run(
+    policy: str, hand: str, seed: int, status: str = "not run", error: str | None = None
+) -> dict[str, Any]:
+    """The row of a run without figures: one an interrupt kept from running ("not run"), or
+    one whose job failed ("failed", with its ``error``)."""
     empty = dict.fromkeys(("diverged", "mean_novice_prob", *MEASURES))
-    return {"policy": policy, "hand": hand, "seed": seed, "status": "not run", **empty}
+    return {"policy": policy, "hand": hand, "seed": seed, "status": status, **empty, "error": error}
 
 
 def table(
@@ -232,9 +261,9 @@ def table(
 ) -> dict[Hashable, dict[str, Any]]:
     """``group(row)`` (default (policy, hand)) -> runs, diverged and (mean, std) of each of
     ``measures`` over the runs that did not diverge (std with ddof = 1; NaN for one run).
-    Rows of runs that did not run (an interrupted sweep) are not counted."""
+    Rows without figures (runs that did not run or whose job failed) are not counted."""
     out: dict[Hashable, dict[str, Any]] = {}
-    rows = [r for r in rows if r.get("status") != "not run"]
+    rows = [r for r in rows if r.get("status") not in ("not run", "failed")]
     for key in dict.fromkeys(group(r) for r in rows):
         mine = [r for r in rows if group(r) == key]
         ok = [r for r in mine if r["diverged"] is None]
@@ -252,6 +281,7 @@ def markdown(rows: list[dict[str, Any]], config: CompareConfig) -> str:
     """The summary table (mean ± std per policy and hand) as markdown; an interrupted sweep's
     table says so first."""
     missing = sum(r.get("status") == "not run" for r in rows)
+    failed = [r for r in rows if r.get("status") == "failed"]
     lines = [
         f"# skillsim compare · {config.scenario} · seeds {config.first_seed}-"
         f"{config.first_seed + config.seeds - 1} (paired across policies)",
@@ -263,6 +293,15 @@ def markdown(rows: list[dict[str, Any]], config: CompareConfig) -> str:
                 "",
             ]
             if missing
+            else []
+        ),
+        *(
+            [
+                f"**Failed**: {len(failed)} runs failed twice and have no figures (status "
+                f"`failed` in results.csv); the first error: {failed[0]['error']}",
+                "",
+            ]
+            if failed
             else []
         ),
         "| policy | hand | runs | diverged | " + " | ".join(LABELS[m] for m in MEASURES) + " |",
@@ -281,7 +320,16 @@ def markdown(rows: list[dict[str, Any]], config: CompareConfig) -> str:
 def write(rows: list[dict[str, Any]], config: CompareConfig, out: Path) -> list[Path]:
     """``results.csv``, ``summary.md`` and ``compare.png`` in the folder ``out``."""
     out.mkdir(parents=True, exist_ok=True)
-    fields = ["policy", "hand", "seed", "status", "diverged", "mean_novice_prob", *MEASURES]
+    fields = [
+        "policy",
+        "hand",
+        "seed",
+        "status",
+        "diverged",
+        "error",
+        "mean_novice_prob",
+        *MEASURES,
+    ]
     with writing(out / "results.csv") as path, path.open("w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=fields)
         writer.writeheader()

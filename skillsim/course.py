@@ -30,14 +30,16 @@ from typing import Any
 import numpy as np
 import torch
 
-from skillsim import interrupts, plots
+from skillsim import jobs as jobs_mod
+from skillsim import plots
 from skillsim import scenario as scenario_mod
 from skillsim.batch import BatchSession
 from skillsim.compare import LABELS, MEASURES, measure
 from skillsim.config import ConfigError, bounded, check_bounds, to_dict
-from skillsim.jobs import SweepInterrupted, map_jobs
+from skillsim.jobs import Backend, JobFailed, SweepInterrupted, run_jobs
+from skillsim.journal import Journal
 from skillsim.learning import Learner, LearnerConfig, starting_hand
-from skillsim.outputs import write_folder, write_json, writing
+from skillsim.outputs import write_json, writing
 from skillsim.policy import GuidanceConfig, GuidancePolicy, PracticeTrial, policy_factory
 from skillsim.session import (
     Ended,
@@ -103,7 +105,6 @@ class CourseConfig:
     scenario: str = "squiggly"
     transfer_scenario: str = "figure8"
     seed: int = bounded(0, 0, math.inf)
-    workers: int = 2
     #: learners of a policy whose courses one worker runs in lock-step (``skillsim.batch``)
     batch: int = bounded(8, 1, 1000)
     guidance: GuidanceConfig = dataclasses.field(default_factory=GuidanceConfig)
@@ -290,50 +291,71 @@ def plan(config: CourseConfig) -> list[tuple[CourseConfig, str, tuple[int, ...]]
 
 
 def run(
-    config: CourseConfig, progress: Callable[[int, int], None] | None = None
-) -> list[dict[str, Any]]:
-    """Every learner's course under every policy, in ``config.workers`` processes; the rows of
-    all trials in job order. ``progress(done, total)`` counts courses. An interrupt raises
-    :class:`SweepInterrupted` whose ``results`` are the rows of the courses that finished."""
+    config: CourseConfig,
+    backend: Backend | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    journal: Journal | None = None,
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """Every learner's course under every policy on ``backend`` (default: 2 local
+    processes): the rows of all trials in job order, and the groups of courses whose job
+    failed twice (policy, learners, error). ``progress(done, total)`` counts courses. With a
+    ``journal``, jobs it has are not run again and each finished one is recorded. An
+    interrupt raises :class:`SweepInterrupted` whose ``results`` are the rows of the courses
+    that finished."""
     jobs = plan(config)
     sizes = [len(learners) for _, _, learners in jobs]
     try:
-        courses = map_jobs(_course_job, jobs, config.workers, progress, sizes=sizes)
+        courses = run_jobs(_course_job, jobs, backend, progress, sizes, journal)
     except SweepInterrupted as exc:
-        exc.results = [row for rows in exc.results if rows is not None for row in rows]
+        exc.results = [row for rows in exc.results if isinstance(rows, list) for row in rows]
         raise
-    return [row for rows in courses for row in rows]
+    failed = [
+        {"policy": policy, "learners": list(learners), "error": out.error}
+        for (_, policy, learners), out in zip(jobs, courses, strict=True)
+        if isinstance(out, JobFailed)
+    ]
+    return [row for rows in courses if isinstance(rows, list) for row in rows], failed
 
 
 def sweep(
     config: CourseConfig,
     out: Path | None,
     record: Path | None = None,
+    backend: Backend | None = None,
+    resume: bool = False,
     progress: Callable[[int, int], None] | None = None,
-) -> list[dict[str, Any]]:
-    """:func:`run`; an interrupted course writes the finished learners' rows into ``out``
-    (marked incomplete) and their recordings into ``record``, and raises a
-    ``KeyboardInterrupt`` that says so."""
-    try:
-        return run(config, progress)
-    except SweepInterrupted as exc:
-        partial = exc.results
-        done = len({(r["policy"], r["learner"]) for r in partial})
-        kept = [] if out is None else [f"{out / 'trials.csv'} keeps them"]
-        if record is not None:
-            kept.append(f"{record} has their recordings")
-        with interrupts.held():
+) -> tuple[list[dict[str, Any]], dict[str, Any], list[Path]]:
+    """:func:`run`, journaled in the folder ``out``, then :func:`write` there and
+    :func:`write_recordings` into ``record`` (None: not written); ``resume`` goes on from the
+    journal in ``out``. Returns the rows, their :func:`summarize` and the files written. An
+    interrupted course writes the finished learners' rows into ``out`` (marked incomplete)
+    and their recordings into ``record``, and raises a ``KeyboardInterrupt`` that says so."""
+    with jobs_mod.journal_for(out, jobs_mod.identity("course", config), resume) as journal:
+        try:
+            rows, failed = run(config, backend, progress, journal)
+        except SweepInterrupted as exc:
+            partial = exc.results
+            done = len({(r["policy"], r["learner"]) for r in partial})
+            head = f"{done} of {len(config.policies) * config.learners} courses finished"
+            writes = []
             if partial and out is not None:
-                write_folder(out, lambda folder: write(partial, config, folder, complete=False))
+                keeps = f"{out / 'trials.csv'} keeps them"
+                writes.append((out, lambda f: write(partial, config, f, complete=False), keeps))
             if partial and record is not None:
-                write_folder(record, lambda folder: write_recordings(partial, config, folder))
-        if not partial:
-            kept = ["none finished, nothing written"]
-        elif not kept:
-            kept = ["nothing written (no --out)"]
-        total = len(config.policies) * config.learners
-        message = f"{done} of {total} courses finished; {'; '.join(kept)}"
-        raise KeyboardInterrupt(message) from exc.__cause__
+                has = f"{record} has their recordings"
+                writes.append((record, lambda f: write_recordings(partial, config, f), has))
+            jobs_mod.keep_interrupted(exc, head, writes, journal)
+        summary = summarize(rows, config, failed)
+        written = []
+        if record is not None:
+            written += jobs_mod.publish(
+                record, lambda folder: write_recordings(rows, config, folder), None
+            )
+        if out is not None:
+            written += jobs_mod.publish(
+                out, lambda folder: write(rows, config, folder, summary=summary), journal
+            )
+    return rows, summary, written
 
 
 def _mean_std(values: list[float]) -> list[float | None]:
@@ -406,13 +428,16 @@ def _policy_summary(
     return entry
 
 
-def summarize(rows: list[dict[str, Any]], config: CourseConfig) -> dict[str, Any]:
+def summarize(
+    rows: list[dict[str, Any]], config: CourseConfig, failed: Sequence[dict[str, Any]] = ()
+) -> dict[str, Any]:
     """Per policy: mean ± std over learners of the tests' tracking RMSE and P(expert) and of
     the guided practice trials; the practice curve; the learning gain pre - retention; the
     transfer gain (transfer pre-test - transfer test); the along-track error of the pre- and
     post-tests and the after-effect (first post-test - pre-test, along the track: positive
     when the learner leads more than before); the retention paired against ``none`` when it
-    was run. And how well SkillNet's P(expert) follows the learner's true state."""
+    was run. And how well SkillNet's P(expert) follows the learner's true state; and the
+    ``failed`` groups of courses (:func:`run`), which none of it counts."""
     by_policy = {p: [r for r in rows if r["policy"] == p] for p in config.policies}
     tests = {p: _test_rows(mine) for p, mine in by_policy.items()}
     policies = {p: _policy_summary(mine, tests[p], config) for p, mine in by_policy.items()}
@@ -432,7 +457,7 @@ def summarize(rows: list[dict[str, Any]], config: CourseConfig) -> dict[str, Any
             [r["expert_prob"] for r in unguided], variability
         ),
     }
-    return {"policies": policies, "skillnet": skillnet}
+    return {"policies": policies, "skillnet": skillnet, "failed": list(failed)}
 
 
 def _cell(pair: list[float | None], digits: int = 3) -> str:
@@ -477,12 +502,18 @@ def markdown(summary: dict[str, Any], config: CourseConfig, complete: bool = Tru
     post = [f"post {k + 1}" for k in range(config.post_trials)]
     names = ["pre", "practice (guided)", "post", "retention", "transfer pre", "transfer"]
     incomplete = "**Incomplete**: interrupted; only the learners who finished are counted."
+    failed = [
+        f"**Failed**: the courses of {f['policy']} learners "
+        f"{', '.join(map(str, f['learners']))} failed twice and are not counted: {f['error']}"
+        for f in summary["failed"]
+    ]
     lines = [
         f"# skillsim course · {config.hand} · {config.learners} learners · {config.sessions} x "
         f"{config.trials} practice trials of {config.trial_s:g} s on {config.scenario} · "
         f"transfer {config.transfer_scenario} · seed {config.seed}",
         "",
         *([incomplete, ""] if not complete else []),
+        *(line for entry in failed for line in (entry, "")),
         "Tracking RMSE (mm), mean ± std over learners; every test is unguided.",
         "",
         *_table(

@@ -26,9 +26,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import torch
 
-from skillsim import cohort, compare, mentors, plots, scenario, trainee
-from skillsim.jobs import map_jobs
+from skillsim import cohort, compare, jobs, mentors, plots, scenario, trainee
+from skillsim.config import SkillsimError
+from skillsim.jobs import Backend, JobFailed, SweepInterrupted, Tracker, run_jobs, untracked
+from skillsim.journal import Journal
 from skillsim.outputs import to_json, writing
 from skillsim.policy import GuidanceConfig
 from skillsim.scenario import PATH_OUTLINE_POINTS
@@ -59,9 +62,14 @@ class ReproduceConfig:
     users: int = 5
     trials: int = 6
     seeds: int = 10  # closed-loop seeds
-    workers: int = 2
     seed: int = 0
-    weights: str = ""  # the SkillNet checkpoint of the closed-loop policies ("" = shipped)
+    weights: str = ""  # the SkillNet checkpoint of every experiment's jobs ("" = shipped)
+
+
+#: the trainees of the mentors experiment, and the seed offset of their windows
+MENTOR_TRAINEES = {"novice": 300, "left": 400, "right": 500}
+#: the mentors of the mentors experiment
+MENTORS = ("squiggly-expert", "squiggly-right")
 
 
 def novice_task_windows(count: int, seed: int) -> list[tuple[str, np.ndarray]]:
@@ -89,13 +97,14 @@ def squiggly_windows(hand: str, count: int, seed: int) -> list[tuple[str, np.nda
     return out[:count]
 
 
-def transfer_rows(model, windows, method: str, mentor_of) -> list[dict[str, Any]]:
-    """:func:`transfer.evaluate` of every (task, window) with ``method``; ``mentor_of(task)``
-    names the mentor. One row per window (the windows themselves left out)."""
+def transfer_rows(model, windows, method: str, mentor: str | None = None) -> list[dict[str, Any]]:
+    """:func:`transfer.evaluate` of every (task, window) with ``method`` and the mentor
+    ``mentor`` (None: the expert of the window's task, ``TASK-expert``). One row per window
+    (the windows themselves left out)."""
     engines: dict[str, Transfer] = {}
     rows = []
     for task, window in windows:
-        name = mentor_of(task)
+        name = mentor or f"{task}-expert"
         if name not in engines:
             engines[name] = make_transfer(model, mentors.load(name), METHODS[method])
         figures = evaluate(engines[name], window)
@@ -141,46 +150,92 @@ def transfer_summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
     }
 
 
-def hands_experiment(model, config: ReproduceConfig) -> dict[str, Any]:
-    """Fig. 6(a): per user and trial, P(expert) of the right and the left hand (mean over the
-    trial's 20 s windows)."""
-    rng = np.random.default_rng([config.seed, 2])
+def hands_user(weights: str, user: int, dominant: trainee.HandProfile, trials: int) -> list[dict]:
+    """Fig. 6(a) for one user of dominant hand ``dominant``: per trial, SkillNet's
+    (``weights``) P(expert) of the right and the left hand (mean over the trial's 20 s
+    windows)."""
+    model = compare.skillnet(weights)
     pairs = []
-    for user in range(config.users):
-        dominant = cohort.sample_profile("population", rng)
-        for trial in range(config.trials):
-            seed = 1000 * user + trial
-            probs = {}
-            for hand, profile in (("right", dominant), ("left", trainee.non_dominant(dominant))):
-                positions = cohort.simulate(profile, "squiggly", 60.0, seed)
-                probs[hand] = float(
-                    expert_probability(model, sliding_windows(positions, WINDOW, WINDOW)).mean()
-                )
-            pairs.append(
-                {
-                    "user": user,
-                    "trial": trial,
-                    **probs,
-                    "difference": probs["right"] - probs["left"],
-                }
-            )
+    for trial in range(trials):
+        seed = 1000 * user + trial
+        probs = {}
+        for hand, profile in (("right", dominant), ("left", trainee.non_dominant(dominant))):
+            positions = cohort.simulate(profile, "squiggly", 60.0, seed)
+            windows = sliding_windows(positions, WINDOW, WINDOW)
+            probs[hand] = float(expert_probability(model, windows).mean())
+        pairs.append(
+            {"user": user, "trial": trial, **probs, "difference": probs["right"] - probs["left"]}
+        )
+    return pairs
+
+
+def hands_jobs(config: ReproduceConfig) -> dict[str, tuple]:
+    """The jobs of Fig. 6(a), one per user (dominant hands sampled like the cohort's
+    population)."""
+    rng = np.random.default_rng([config.seed, 2])
+    profiles = [cohort.sample_profile("population", rng) for _ in range(config.users)]
+    return {
+        f"hands/user-{user}": (hands_user, config.weights, user, profile, config.trials)
+        for user, profile in enumerate(profiles)
+    }
+
+
+def hands_summary(outputs: dict[str, Any], config: ReproduceConfig) -> dict[str, Any]:
+    """Fig. 6(a) from the outputs of :func:`hands_jobs`: every pair and how often the right
+    hand was rated more expert."""
+    pairs = [pair for key in hands_jobs(config) for pair in outputs[key]]
     right_more = sum(p["difference"] > 0 for p in pairs)
     return {"pairs": pairs, "right_more_expert": right_more, "total": len(pairs)}
 
 
-def mentors_experiment(model, config: ReproduceConfig) -> dict[str, Any]:
-    """Fig. 5: mentors of two expertise levels x trainees of three skill levels (squiggly)."""
+def hands_experiment(config: ReproduceConfig, backend: Backend | None = None) -> dict[str, Any]:
+    """Fig. 6(a) on its own: :func:`hands_jobs` on ``backend``, summarised."""
+    return hands_summary(run_stage(hands_jobs(config), backend), config)
+
+
+def transfer_job(weights: str, windows: list, method: str, mentor: str | None) -> list[dict]:
+    """:func:`transfer_rows` with SkillNet from ``weights`` ("" = shipped)."""
+    return transfer_rows(compare.skillnet(weights), windows, method, mentor)
+
+
+def window_jobs(config: ReproduceConfig) -> dict[str, tuple]:
+    """The jobs that simulate the windows of the transfer and the mentors experiments."""
     count = max(3, config.windows // 5)
-    trainees = {
-        "novice": squiggly_windows("novice", count, config.seed + 300),
-        "left": squiggly_windows("left", count, config.seed + 400),
-        "right": squiggly_windows("right", count, config.seed + 500),
+    return {
+        "windows/novice_tasks": (novice_task_windows, config.windows, config.seed),
+        "windows/left_squiggly": (squiggly_windows, "left", config.windows, config.seed + 100),
+        **{
+            f"windows/mentors-{who}": (squiggly_windows, who, count, config.seed + offset)
+            for who, offset in MENTOR_TRAINEES.items()
+        },
     }
+
+
+def mentors_jobs(config: ReproduceConfig, windows: dict[str, Any]) -> dict[str, tuple]:
+    """The transfers of Fig. 5 on the ``windows`` of :func:`window_jobs`: method x mentor x
+    trainee."""
+    return {
+        f"mentors/{method}/{name}/{who}": (
+            transfer_job,
+            config.weights,
+            windows[f"windows/mentors-{who}"],
+            method,
+            name,
+        )
+        for method in METHODS
+        for name in MENTORS
+        for who in MENTOR_TRAINEES
+    }
+
+
+def mentors_summary(model, outputs: dict[str, Any]) -> dict[str, Any]:
+    """Fig. 5 from the outputs of :func:`mentors_jobs`: per method, mentor and trainee the
+    expert probability before, the enhancement and the deviation; the paper's claims."""
     table: dict[tuple[str, str, str], dict[str, float]] = {}  # (method, mentor, trainee) ->
     for method in METHODS:
-        for name in ("squiggly-expert", "squiggly-right"):
-            for who, windows in trainees.items():
-                rows = transfer_rows(model, windows, method, lambda _task, name=name: name)
+        for name in MENTORS:
+            for who in MENTOR_TRAINEES:
+                rows = outputs[f"mentors/{method}/{name}/{who}"]
                 table[(method, name, who)] = {
                     "expert_before": float(
                         np.mean([r["windows"]["N"]["expert_prob"] for r in rows])
@@ -199,7 +254,7 @@ def mentors_experiment(model, config: ReproduceConfig) -> dict[str, Any]:
                 row("squiggly-expert", w)["skill_enhancement_pct"],
                 row("squiggly-right", w)["skill_enhancement_pct"],
             )
-            for w in trainees
+            for w in MENTOR_TRAINEES
         ]
         by_skill = [row("squiggly-expert", w) for w in ("novice", "left", "right")]
         pairs = list(itertools.pairwise(by_skill))
@@ -223,9 +278,20 @@ def mentors_experiment(model, config: ReproduceConfig) -> dict[str, Any]:
         "claims": claims,
         "mentor_expert_prob": {
             name: float(expert_probability(model, mentors.load(name).T[None])[0])
-            for name in ("squiggly-expert", "squiggly-right")
+            for name in MENTORS
         },
     }
+
+
+def mentors_experiment(
+    model, config: ReproduceConfig, backend: Backend | None = None
+) -> dict[str, Any]:
+    """Fig. 5 on its own: its windows, then :func:`mentors_jobs` on ``backend``, summarised
+    (``model``: SkillNet of the mentors' own probabilities)."""
+    windows = run_stage(
+        {k: job for k, job in window_jobs(config).items() if "mentors" in k}, backend
+    )
+    return mentors_summary(model, run_stage(mentors_jobs(config, windows), backend))
 
 
 def _verdict(holds: bool, tie: bool) -> str:
@@ -256,15 +322,23 @@ def closed_loop_run(job: tuple[str, str, GuidanceConfig, int]) -> dict[str, Any]
     return {"label": label, **compare.trial(policy, guidance, "squiggly", "left", seed)}
 
 
-def closed_loop_experiment(config: ReproduceConfig) -> dict[str, Any]:
-    """Every policy of :func:`closed_loop_policies` over ``config.seeds`` seeds; changes are
-    relative to the unguided run of the same seed, over the runs that did not diverge."""
-    jobs = [
-        (label, policy, guidance, config.seed + s)
+def closed_loop_jobs(config: ReproduceConfig) -> dict[str, tuple]:
+    """The runs of the closed-loop comparison: every policy of :func:`closed_loop_policies`
+    over ``config.seeds`` seeds."""
+    return {
+        f"closed_loop/{label}/{config.seed + s}": (
+            closed_loop_run,
+            (label, policy, guidance, config.seed + s),
+        )
         for label, (policy, guidance) in closed_loop_policies(config.weights).items()
         for s in range(config.seeds)
-    ]
-    runs = map_jobs(closed_loop_run, jobs, config.workers)
+    }
+
+
+def closed_loop_summary(outputs: dict[str, Any], config: ReproduceConfig) -> dict[str, Any]:
+    """The closed-loop comparison from the outputs of :func:`closed_loop_jobs`; changes are
+    relative to the unguided run of the same seed, over the runs that did not diverge."""
+    runs = [outputs[key] for key in closed_loop_jobs(config)]
     base = {r["seed"]: r for r in runs if r["label"] == "none"}
     for run in runs:  # paired changes against the unguided run of the same seed, %
         for key in ("tremor_energy", "tracking_rmse_mm"):
@@ -301,36 +375,106 @@ def closed_loop_experiment(config: ReproduceConfig) -> dict[str, Any]:
     return {"table": table, "runs": runs}
 
 
-def reproduce(model, config: ReproduceConfig, progress=print) -> dict[str, Any]:
-    """Run all four experiments; returns the results (JSON-ready but for ``trajectory``, the
-    arrays of the example trajectory figure)."""
-    results: dict[str, Any] = {"config": dataclasses.asdict(config)}
-    progress("transfer: simulating windows")
-    sets = {
-        "novice_tasks": novice_task_windows(config.windows, config.seed),
-        "left_squiggly": squiggly_windows("left", config.windows, config.seed + 100),
+def _call(job: tuple) -> Any:
+    """Run a job of :func:`reproduce`: a module-level function and its arguments."""
+    torch.set_num_threads(1)
+    function, *args = job
+    return function(*args)
+
+
+def run_stage(
+    jobs: dict[str, tuple],
+    backend: Backend | None = None,
+    journal: Journal | None = None,
+    tracker: Tracker = untracked,
+    label: str = "reproducing",
+) -> dict[str, Any]:
+    """The outputs of ``jobs`` (key -> (function, *args)) on ``backend``, by key, journaled
+    under their keys; ``tracker(label, "jobs", total)`` shows the progress. Raises
+    :class:`SkillsimError` if a job failed twice (the others are in the journal)."""
+    keys = list(jobs)
+    with tracker(label, "jobs", len(keys)) as update:
+        outputs = run_jobs(
+            _call, list(jobs.values()), backend, lambda done, _: update(done), None, journal, keys
+        )
+    failed = [(k, out) for k, out in zip(keys, outputs, strict=True) if isinstance(out, JobFailed)]
+    if failed:
+        key, first = failed[0]
+        resume = " (--resume runs them again)" if journal is not None else ""
+        raise SkillsimError(
+            f"reproduce: {len(failed)} of {len(keys)} jobs failed twice{resume}; "
+            f"{key}: {first.error}"
+        )
+    return dict(zip(keys, outputs, strict=True))
+
+
+def reproduce(
+    model,
+    config: ReproduceConfig,
+    backend: Backend | None = None,
+    journal: Journal | None = None,
+    tracker: Tracker = untracked,
+) -> dict[str, Any]:
+    """Run all four experiments on ``backend`` (default: 2 local processes) in two stages of
+    jobs: the simulations (windows, hands, closed loop), then the transfers of the windows.
+    ``model`` (SkillNet of ``config.weights``) computes what the driver does itself. Returns
+    the results (JSON-ready but for ``trajectory``, the arrays of the example trajectory
+    figure)."""
+    stage = {**window_jobs(config), **hands_jobs(config), **closed_loop_jobs(config)}
+    outputs = run_stage(stage, backend, journal, tracker, "reproduce: simulating")
+    sets = ("novice_tasks", "left_squiggly")
+    transfers = {
+        f"transfer/{name}/{method}": (
+            transfer_job,
+            config.weights,
+            outputs[f"windows/{name}"],
+            method,
+            None,
+        )
+        for name in sets
+        for method in METHODS
     }
-    results["transfer"] = []
-    for set_name, windows in sets.items():
-        for method in METHODS:
-            progress(f"transfer: {method} on {set_name}")
-            rows = transfer_rows(model, windows, method, lambda task: f"{task}-expert")
-            results["transfer"].append(
-                {
-                    "method": method,
-                    "windows": set_name,
-                    "summary": transfer_summary(rows),
-                    "rows": rows,
-                }
-            )
-    results["trajectory"] = example_trajectory(model, sets["left_squiggly"][0][1])
-    progress("hands: right vs left")
-    results["hands"] = hands_experiment(model, config)
-    progress("mentors x trainees")
-    results["mentors"] = mentors_experiment(model, config)
-    progress("closed loop")
-    results["closed_loop"] = closed_loop_experiment(config)
+    transfers.update(mentors_jobs(config, outputs))
+    outputs.update(run_stage(transfers, backend, journal, tracker, "reproduce: transferring"))
+    results: dict[str, Any] = {"config": dataclasses.asdict(config)}
+    results["transfer"] = [
+        {
+            "method": method,
+            "windows": name,
+            "summary": transfer_summary(outputs[f"transfer/{name}/{method}"]),
+            "rows": outputs[f"transfer/{name}/{method}"],
+        }
+        for name in sets
+        for method in METHODS
+    ]
+    results["trajectory"] = example_trajectory(model, outputs["windows/left_squiggly"][0][1])
+    results["hands"] = hands_summary(outputs, config)
+    results["mentors"] = mentors_summary(model, outputs)
+    results["closed_loop"] = closed_loop_summary(outputs, config)
     return results
+
+
+def sweep(
+    model,
+    config: ReproduceConfig,
+    out: Path,
+    backend: Backend | None = None,
+    resume: bool = False,
+    tracker: Tracker = untracked,
+) -> tuple[dict[str, Any], list[Path]]:
+    """:func:`reproduce`, journaled in the folder ``out`` (``resume``: going on from the
+    journal there), then :func:`write` there. Returns the results and the files written. An
+    interrupt writes nothing but the journal and raises a ``KeyboardInterrupt`` that says
+    so."""
+    with jobs.journal_for(out, jobs.identity("reproduce", config), resume) as journal:
+        try:
+            results = reproduce(model, config, backend, journal, tracker)
+        except SweepInterrupted as exc:
+            finished = sum(r is not None for r in exc.results)
+            head = f"{finished} of {len(exc.results)} jobs of the stage finished"
+            jobs.keep_interrupted(exc, head, [], journal)
+        written = jobs.publish(out, lambda folder: write(results, folder), journal)
+    return results, written
 
 
 def _fmt(value: Any, spec: str = ".2f") -> str:

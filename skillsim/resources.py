@@ -1,4 +1,5 @@
-"""Locate the data shipped with the package: the MJCF model and the scenario files.
+"""Locate the data shipped with the package (the MJCF model and the scenario files), and
+digest it with the source.
 
 In a wheel they live under ``skillsim/_data/`` (``pyproject.toml`` force-includes the
 top-level ``models/`` and ``scenarios/`` there); in a source checkout or an editable install
@@ -7,6 +8,7 @@ they are the top-level folders themselves.
 
 from __future__ import annotations
 
+import hashlib
 from importlib.resources import files
 from pathlib import Path
 
@@ -32,3 +34,20 @@ def scene_path() -> Path:
 def scenarios_dir() -> Path:
     """Folder of the built-in scenario TOML files."""
     return data_dir("scenarios")
+
+
+def digest(paths: list[Path]) -> str:
+    """SHA-256 (hex) of the contents of ``paths``, in order."""
+    hasher = hashlib.sha256()
+    for path in paths:
+        hasher.update(path.read_bytes())
+    return hasher.hexdigest()
+
+
+def source_digest() -> str:
+    """:func:`digest` of the package's source and shipped data (model, scenarios, weights):
+    what decides a sweep's results besides its config."""
+    package = Path(__file__).resolve().parent
+    paths = sorted(package.rglob("*.py")) + sorted((package / "weights").iterdir())
+    paths += sorted(data_dir("models").iterdir()) + sorted(scenarios_dir().glob("*.toml"))
+    return digest([p for p in paths if p.is_file()])

@@ -51,7 +51,7 @@ def test_splits_and_classes_get_disjoint_seeds():
 
 def test_generated_cohorts_are_cached_by_config(tmp_path, monkeypatch):
     monkeypatch.setenv("SKILLSIM_CACHE", str(tmp_path))
-    first = cohort.generate(SMALL, workers=2)
+    first = cohort.generate(SMALL)
     cached = list((tmp_path / "cohorts").glob("*.npz"))
     assert len(cached) == 1 and cached[0].stem == cohort.cache_key(SMALL)
     again = cohort.generate(SMALL)

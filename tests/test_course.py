@@ -40,7 +40,7 @@ SMALL = CourseConfig(
 
 @pytest.fixture(scope="module")
 def rows():
-    return course.run(SMALL)
+    return course.run(SMALL)[0]
 
 
 def test_each_course_follows_the_protocol(rows):
@@ -111,7 +111,7 @@ def test_the_summary_is_computed_from_the_rows(rows):
 def test_the_same_scenario_for_practice_and_transfer_counts_each_learner_once():
     config = CourseConfig(policies=("none",), learners=1, sessions=1, trials=1,
                           transfer_scenario="squiggly")  # fmt: skip
-    entry = course.summarize(course.run(config), config)["policies"]["none"]
+    entry = course.summarize(course.run(config)[0], config)["policies"]["none"]
     assert entry["learners"] == 1 and entry["learning_gain_mm"][1] is None
 
 

@@ -5,6 +5,7 @@ interrupted command keeps (a verifiable recording and a JSON for `run`, the fini
 from __future__ import annotations
 
 import csv
+import json
 import os
 import queue
 import re
@@ -162,11 +163,25 @@ def test_ctrl_c_during_transfer_writes_nothing(tmp_path):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["long.toml"]
 
 
-def test_sigterm_during_reproduce_writes_nothing(tmp_path):
+def test_sigterm_during_reproduce_keeps_its_journal_and_resume_runs_only_the_rest(tmp_path):
     args = ["reproduce", "--out", "repro", "--windows", "2", "--users", "1", "--trials", "1",
             "--seeds", "1", "--workers", "1"]  # fmt: skip
-    interrupted(args, tmp_path, r"transfer: simulating windows", signal.SIGTERM)
-    assert not (tmp_path / "repro").exists()
+    line = interrupted(args, tmp_path, r"reproduce: simulating: [1-9]\d*/14 jobs", signal.SIGTERM)
+    assert "jobs of the stage finished" in line and "--resume goes on" in line
+    journal = tmp_path / "repro" / "journal.jsonl"
+    assert sorted(p.name for p in journal.parent.iterdir()) == ["journal.jsonl"]
+    kept = [json.loads(line)["job"] for line in journal.read_text().splitlines()[1:]]
+    assert kept and len(kept) < 14
+    resumed = Running([*args, "--resume"], tmp_path)
+    resumed.wait_for(rf"reproduce: simulating: {len(kept)}/14 jobs")  # counted at once
+    code, lines = resumed.finish(timeout=300)
+    assert code == 0, lines
+    records = [json.loads(line) for line in journal.read_text().splitlines()[1:]]
+    jobs = [r["job"] for r in records if "job" in r]
+    assert jobs[: len(kept)] == kept and len(jobs) == len(set(jobs)) == 14 + 16  # none twice
+    assert records[-1] == {"complete": True}
+    assert strict_json(tmp_path / "repro" / "results.json")["closed_loop"]["table"]
+    no_partial_files(tmp_path)
 
 
 def test_ctrl_c_at_the_terminal_during_train_stops_the_workers_and_writes_nothing(tmp_path):

@@ -5,6 +5,7 @@ always strictly valid."""
 from __future__ import annotations
 
 import contextlib
+import json
 import errno
 import os
 import stat
@@ -135,11 +136,16 @@ def test_a_full_disk_is_one_line_exit_2_and_nothing_partial(full_disk, capsys, o
 
 
 @pytest.mark.parametrize(
-    ("free", "name"), [(0, "results.csv"), (8, "compare.png")], ids=["csv", "png"]
+    ("free", "name", "kept"),
+    [(0, "journal.jsonl", []), (16, "compare.png", ["journal.jsonl"])],
+    ids=["journal", "png"],
 )
 def test_compare_on_a_full_disk_names_the_file_and_leaves_nothing_partial(
-    full_disk, capsys, free, name
+    full_disk, capsys, free, name, kept
 ):
+    """No room for the journal: nothing is run and nothing left; room for the journal but
+    not the figure: none of the results is published, and the journal keeps the runs for
+    ``--resume``."""
     disk = full_disk(free)
     out = disk / "out"
     args = ["compare", "--policies", "none", "--hands", "left", "--seeds", "1",
@@ -148,7 +154,10 @@ def test_compare_on_a_full_disk_names_the_file_and_leaves_nothing_partial(
     assert code == 2
     line = one_error_line(err.split("runs\n")[-1])
     assert f"{name}: cannot write (No space left on device)" in line
-    assert list(out.iterdir()) == []  # the files that fitted were not published either
+    assert sorted(p.name for p in out.iterdir()) == kept  # what fitted was not published
+    if kept:
+        records = [json.loads(line) for line in (out / "journal.jsonl").read_text().splitlines()]
+        assert [r.get("job") for r in records[1:]] == ["0"]  # the run, not yet complete
 
 
 def test_an_open_file_descriptor_is_written_in_place(tmp_path, capsys):

@@ -10,6 +10,7 @@ import pytest
 
 from skillsim.config import ConfigError
 from skillsim.guidance import bandpass_coefficients
+from skillsim.jobs import Backend
 from skillsim.policy import GUIDANCE, ForceCommand, GuidanceConfig, GuidancePolicy, policy_factory
 from skillsim.session import PolicyFailed, Session
 from skillsim.trace import summary
@@ -102,7 +103,7 @@ def test_compare_writes_paired_results(tmp_path, capsys):
         capsys,
     )  # fmt: skip
     assert code == 0 and "path RMSE" in printed
-    assert {p.name for p in out.iterdir()} == {"results.csv", "summary.md", "compare.png"}
+    assert {p.name for p in out.iterdir()} == {"results.csv", "summary.md", "compare.png", "journal.jsonl"}
     rows = list(csv.DictReader((out / "results.csv").open()))
     assert [(r["policy"], r["seed"]) for r in rows] == [
         ("none", "0"), ("none", "1"), ("fixture", "0"), ("fixture", "1")
@@ -199,9 +200,9 @@ def test_compare_in_batches_gives_the_rows_of_runs_alone():
     from skillsim import compare
 
     config = compare.CompareConfig(
-        policies=("none", "skill", "damping"), seeds=2, duration_s=3.0, workers=1, batch=4
+        policies=("none", "skill", "damping"), seeds=2, duration_s=3.0, batch=4
     )
-    rows = compare.run(config)
+    rows = compare.run(config, Backend(workers=1))
     alone = [
         compare.trial(policy, config.guidance, "squiggly", "left", seed, 3.0)
         for policy in config.policies

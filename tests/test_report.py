@@ -33,7 +33,7 @@ def test_fig6_transfer_on_left_hand_windows(model):
     windows = report.squiggly_windows("left", 6, seed=100)
     summaries = {
         method: report.transfer_summary(
-            report.transfer_rows(model, windows, method, lambda task: f"{task}-expert")
+            report.transfer_rows(model, windows, method)
         )
         for method in report.METHODS
     }
@@ -47,5 +47,5 @@ def test_fig6_transfer_on_left_hand_windows(model):
 
 
 def test_fig6a_right_hand_rated_more_expert(model):
-    results = report.hands_experiment(model, report.ReproduceConfig(users=2, trials=2))
+    results = report.hands_experiment(report.ReproduceConfig(users=2, trials=2))
     assert results["right_more_expert"] == results["total"] == 4

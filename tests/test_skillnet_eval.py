@@ -28,7 +28,7 @@ def model():
 
 @pytest.fixture(scope="module")
 def held_out():
-    return cohort.generate(HELD_OUT, workers=2)
+    return cohort.generate(HELD_OUT)
 
 
 @pytest.fixture(scope="module")
@@ -52,7 +52,7 @@ def test_held_out_accuracy_is_pinned_and_at_least_the_reference(model, held_out,
     assert skillnet["subject_accuracy"] >= 0.93
     # the reference has 8 parameters: the first 40 training subjects per class are plenty
     # (`skillsim train --report` fits it on all 150 and gets the same 0.92)
-    train = cohort.generate(cohort.CohortConfig(subjects_per_class=40, split="train"), workers=2)
+    train = cohort.generate(cohort.CohortConfig(subjects_per_class=40, split="train"))
     reference = reference_accuracy(train, held_out, WINDOW)
     assert skillnet["window_accuracy"] >= reference["window_accuracy"]
     assert skillnet["subject_accuracy"] >= reference["subject_accuracy"]
@@ -90,8 +90,8 @@ def test_dominant_hand_is_rated_more_expert_on_an_unseen_task(model):
         split="dominant-hand",
     )
     assert "squiggly" not in cohort.TRAINING_TASKS
-    right = cohort.generate(config, workers=2)
-    left = cohort.generate(dataclasses.replace(config, hand="non_dominant"), workers=2)
+    right = cohort.generate(config)
+    left = cohort.generate(dataclasses.replace(config, hand="non_dominant"))
 
     def confidence(trial):
         return expert_probability(model, data.sliding_windows(trial.positions, WINDOW, 30)).mean()

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from pathlib import Path
 
 import click
 
-from skillsim import interrupts, terminal
-from skillsim.outputs import write_folder
+from skillsim import terminal
+from skillsim.jobs import RAY_EXTRA, Backend
 from skillsim.policy import GuidanceConfig
 from skillsim.scenario import check_duration
 from skillsim.trainee import PROFILES
@@ -34,8 +35,10 @@ def comma_list(ctx: click.Context, param: click.Parameter, value: str) -> tuple[
 PATH = click.Path(path_type=Path)
 seed_option = option("--seed", type=click.IntRange(min=0), default=0)
 weights_option = option("--weights", type=PATH, help="A SkillNet checkpoint.")
-workers_option = option(
-    "--workers", type=click.IntRange(1, 64), default=2, help="Worker processes."
+resume_option = option(
+    "--resume",
+    is_flag=True,
+    help="Go on with the unfinished sweep whose journal is in --out (the same command).",
 )
 scenario_option = option("--scenario", default="squiggly", help="Built-in name or .toml path.")
 mentor_option = option(
@@ -62,12 +65,43 @@ def json_option(what: str):
     return option("--json", "json_path", type=dash, help=f"{what} ('-': standard output).")
 
 
-def fill_folder(out: Path, write: Callable[[Path], list[Path]]) -> None:
-    """Fill the folder ``out`` with the files ``write(folder)`` makes (Ctrl-C and SIGTERM held
-    until they are complete) and name them."""
-    with interrupts.held():
-        written = write_folder(out, write)
-    terminal.stderr.print(f"written: {', '.join(p.name for p in written)} in {out}")
+def say_written(paths: list[Path]) -> None:
+    """Name the files written, folder by folder, on stderr."""
+    for folder in dict.fromkeys(p.parent for p in paths):
+        names = ", ".join(p.name for p in paths if p.parent == folder)
+        terminal.stderr.print(f"written: {names} in {folder}")
+
+
+def backend_options(command: Callable) -> Callable:
+    """``--workers``, ``--backend`` and ``--ray-address``, given to ``command`` as one
+    ``backend`` (:class:`skillsim.jobs.Backend`)."""
+
+    @functools.wraps(command)
+    def with_backend(*args, workers: int, backend: str, ray_address: str | None, **kwargs):
+        where = Backend(kind=backend, workers=workers, address=ray_address)
+        return command(*args, backend=where, **kwargs)
+
+    options = [
+        option(
+            "--workers",
+            type=click.IntRange(1, 64),
+            default=2,
+            help="Worker processes (local), or CPUs of the local Ray started for the run.",
+        ),
+        option(
+            "--backend",
+            type=click.Choice(["local", "ray"]),
+            default="local",
+            help=f"Where the jobs run: local processes, or Ray ({RAY_EXTRA}).",
+        ),
+        option(
+            "--ray-address",
+            help="The Ray cluster to run on (default: $RAY_ADDRESS, else a local Ray).",
+        ),
+    ]
+    for add in reversed(options):
+        with_backend = add(with_backend)
+    return with_backend
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})

@@ -11,19 +11,21 @@ import click
 from skillsim import interrupts, terminal
 from skillsim.cli.base import (
     PATH,
+    backend_options,
     cli,
     comma_list,
     duration_option,
-    fill_folder,
     mentor_option,
     option,
+    resume_option,
+    say_written,
     scenario_option,
     seed_option,
     weights_option,
-    workers_option,
 )
 from skillsim.config import SkillsimError
 from skillsim.course import CourseConfig
+from skillsim.jobs import Backend
 from skillsim.outputs import check_folder, write_folder
 from skillsim.policy import GuidanceConfig
 from skillsim.skillnet.checkpoint import load_checkpoint
@@ -62,7 +64,7 @@ from skillsim.skillnet.checkpoint import load_checkpoint
     default=100,
     help="Held-out synthetic subjects per class (seeds never used in training).",
 )
-@workers_option
+@backend_options
 @option(
     "--columns",
     default="20,21,22",
@@ -78,7 +80,7 @@ def train(
     epochs: int | None,
     subjects: int,
     test_subjects: int,
-    workers: int,
+    backend: Backend,
     columns: str,
     report: bool,
     no_cache: bool,
@@ -94,7 +96,7 @@ def train(
     fit = training.fitter(config, terminal.progress)
     if data_spec == "synthetic":
         sets = cohort.synthetic_sets(
-            seed, subjects, test_subjects, workers, not no_cache, terminal.progress
+            seed, subjects, test_subjects, backend, not no_cache, terminal.progress
         )
         run = training.train_held_out(sets, config, fit)
     elif data_spec.startswith("jigsaws:"):
@@ -118,10 +120,13 @@ def train(
 @option("--users", type=click.IntRange(1, 50), default=5)
 @option("--trials", type=click.IntRange(1, 50), default=6)
 @option("--seeds", type=click.IntRange(1, 100), default=10)
-@workers_option
+@backend_options
+@resume_option
 @seed_option
 @weights_option
-def reproduce(out: Path, weights: Path | None, **sizes: int) -> None:
+def reproduce(
+    out: Path, weights: Path | None, backend: Backend, resume: bool, **sizes: int
+) -> None:
     """Regenerate the paper's figures and claims in simulation, for the paper's method and the
     product's: OUT/report.md, OUT/results.json and PNG figures."""
     from skillsim import report
@@ -129,8 +134,8 @@ def reproduce(out: Path, weights: Path | None, **sizes: int) -> None:
     model, _ = load_checkpoint(weights)
     config = report.ReproduceConfig(**sizes, weights=str(weights or ""))
     check_folder(out)
-    results = report.reproduce(model, config, progress=terminal.stderr.print)
-    fill_folder(out, lambda folder: report.write(results, folder))
+    results, written = report.sweep(model, config, out, backend, resume, terminal.progress)
+    say_written(written)
     terminal.print_text(report.markdown(results))
 
 
@@ -146,8 +151,9 @@ def reproduce(out: Path, weights: Path | None, **sizes: int) -> None:
 @option("--first-seed", type=click.IntRange(min=0), default=0)
 @scenario_option
 @duration_option("Simulated seconds per run [default: the scenario's].")
-@option("--out", type=PATH, help="Folder for the CSV, table, figure.")
-@workers_option
+@option("--out", type=PATH, help="Folder for the CSV, table, figure and the journal.")
+@backend_options
+@resume_option
 @mentor_option
 def compare_command(
     policies: tuple[str, ...],
@@ -157,7 +163,8 @@ def compare_command(
     scenario: str,
     duration: float | None,
     out: Path | None,
-    workers: int,
+    backend: Backend,
+    resume: bool,
     mentor: str,
 ) -> None:
     """Run every policy x hand x seed (paired: the same seeds for every policy) and print
@@ -172,19 +179,17 @@ def compare_command(
         first_seed=first_seed,
         scenario=scenario,
         duration_s=duration,
-        workers=workers,
         guidance=GuidanceConfig(mentor=mentor),
     )
     if out is not None:
         check_folder(out)
     with terminal.progress("comparing", "runs", len(policies) * len(hands) * seeds) as update:
-        rows = compare.sweep(config, out, progress=lambda done, _: update(done))
+        rows, written = compare.sweep(config, out, backend, resume, lambda done, _: update(done))
     labels = {measure: compare.LABELS[measure] for measure in compare.MEASURES}
     title = f"{scenario} · {{}} hand · {seeds} paired seeds · mean ± std".format
     for table in terminal.compare_tables(compare.table(rows), labels, policies, hands, title):
         terminal.stdout.print(table)
-    if out is not None:
-        fill_folder(out, lambda folder: compare.write(rows, config, folder))
+    say_written(written)
 
 
 @cli.command()
@@ -204,11 +209,19 @@ def compare_command(
 @scenario_option
 @option("--transfer-scenario", default=CourseConfig.transfer_scenario)
 @seed_option
-@workers_option
+@backend_options
+@resume_option
 @mentor_option
 @option("--out", type=PATH, help="Folder for trials.csv, summary.json, summary.md, figures.")
 @option("--record", type=PATH, help="Folder for one .rrd per learner (timeline 'trial').")
-def course(out: Path | None, record: Path | None, mentor: str, **sizes: Any) -> None:
+def course(
+    out: Path | None,
+    record: Path | None,
+    backend: Backend,
+    resume: bool,
+    mentor: str,
+    **sizes: Any,
+) -> None:
     """Train learners under each policy and test them unguided: pre-test, practice, post-test,
     retention and transfer (paired: the same learners for every policy)."""
     from skillsim import course as course_mod
@@ -219,10 +232,8 @@ def course(out: Path | None, record: Path | None, mentor: str, **sizes: Any) -> 
             check_folder(folder)
     total = len(config.policies) * config.learners
     with terminal.progress("training", "courses", total) as update:
-        rows = course_mod.sweep(config, out, record, progress=lambda done, _: update(done))
-    summary = course_mod.summarize(rows, config)
-    if out is not None:
-        fill_folder(out, lambda folder: course_mod.write(rows, config, folder, summary=summary))
-    if record is not None:
-        fill_folder(record, lambda folder: course_mod.write_recordings(rows, config, folder))
+        _, summary, written = course_mod.sweep(
+            config, out, record, backend, resume, lambda done, _: update(done)
+        )
+    say_written(written)
     terminal.print_text(course_mod.markdown(summary, config))

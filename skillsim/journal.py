@@ -1,0 +1,220 @@
+"""The journal of a sweep: every finished job's output, appended as it finishes, so that an
+interrupted sweep resumes where it stopped (``--resume``).
+
+A journal is a JSON-lines file. Its first line names the sweep (``identity``: the command,
+its config as data, the skillsim version and a digest of its source); each further line is
+one finished job, ``{"job": KEY, "output": ...}``, written and synced before the job counts
+as done; a last line ``{"complete": true}`` says the sweep finished and wrote its outputs.
+Outputs are stored losslessly: floats by their shortest repr, NaN and infinities, tuples and
+NumPy arrays as tagged objects (``$float``, ``$tuple``, ``$array``), so a resumed sweep's
+files equal an uninterrupted one's. A line cut short by a crash is skipped (that job runs
+again). One process at a time may write a journal (an advisory lock).
+"""
+
+from __future__ import annotations
+
+import base64
+import fcntl
+import json
+import math
+import os
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+
+from skillsim.config import SkillsimError
+from skillsim.outputs import OutputError
+
+#: the format of the journal's lines
+FORMAT = 1
+
+
+def encode(value: Any) -> Any:
+    """``value`` (dicts with str keys, lists, tuples, str, int, float, bool, None, NumPy
+    scalars and arrays) as JSON-ready data that :func:`decode` turns back into an equal
+    value."""
+    if isinstance(value, dict):
+        if any(not isinstance(k, str) or k.startswith("$") for k in value):
+            raise TypeError(f"journal: dict keys must be str not starting with '$': {list(value)}")
+        return {k: encode(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [encode(v) for v in value]
+    if isinstance(value, tuple):
+        return {"$tuple": [encode(v) for v in value]}
+    if isinstance(value, np.ndarray):
+        data = np.ascontiguousarray(value)
+        return {
+            "$array": base64.b64encode(data.tobytes()).decode("ascii"),
+            "dtype": data.dtype.str,
+            "shape": list(data.shape),
+        }
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return {"$float": repr(value)}
+    if value is None or isinstance(value, str | int | float | bool):
+        return value
+    raise TypeError(f"journal: cannot store a {type(value).__name__}")
+
+
+def decode(data: Any) -> Any:
+    """The value that :func:`encode` made ``data`` of."""
+    if isinstance(data, list):
+        return [decode(v) for v in data]
+    if not isinstance(data, dict):
+        return data
+    if "$float" in data:
+        return float(data["$float"])
+    if "$tuple" in data:
+        return tuple(decode(v) for v in data["$tuple"])
+    if "$array" in data:
+        raw = base64.b64decode(data["$array"])
+        return np.frombuffer(raw, dtype=np.dtype(data["dtype"])).reshape(data["shape"]).copy()
+    return {k: decode(v) for k, v in data.items()}
+
+
+def _flat(data: Any, prefix: str = "") -> dict[str, Any]:
+    """Nested dicts as one dict of dotted keys."""
+    if not isinstance(data, dict):
+        return {prefix: data}
+    out: dict[str, Any] = {}
+    for key, value in data.items():
+        out.update(_flat(value, f"{prefix}.{key}" if prefix else key))
+    return out
+
+
+def differences(before: dict[str, Any], now: dict[str, Any], most: int = 3) -> str:
+    """The first ``most`` fields where two identities differ, as ``key: X in the journal, Y
+    now``."""
+    old, new = _flat(before), _flat(now)
+    keys = [k for k in dict.fromkeys([*old, *new]) if old.get(k) != new.get(k)]
+    shown = [f"{k}: {old.get(k)!r} in the journal, {new.get(k)!r} now" for k in keys[:most]]
+    return "; ".join(shown) + (f"; and {len(keys) - most} more" if len(keys) > most else "")
+
+
+class Journal:
+    """The journal at ``path`` of the sweep ``identity`` (JSON-ready data), open for
+    appending; ``finished`` holds the outputs of the jobs it already has, by key.
+
+    Without ``resume`` a new journal is started; an existing one is replaced only when its
+    sweep completed (an unfinished one is an error that suggests ``--resume``). With
+    ``resume`` an existing journal must be of the same ``identity`` (else an error naming the
+    differences) and its finished jobs are loaded; a missing one starts a new sweep.
+    A file there that is not a journal is never touched. Raises :class:`SkillsimError`."""
+
+    #: the journal's name in a sweep's output folder
+    NAME = "journal.jsonl"
+
+    def __init__(self, path: Path, identity: dict[str, Any], resume: bool) -> None:
+        self.path = Path(path)
+        self.identity = json.loads(json.dumps(identity))  # as it reads back from the file
+        header, records, completed = self._read()
+        if header is not None and resume and header != self.identity:
+            raise SkillsimError(
+                f"--resume: {self.path} is the journal of another sweep "
+                f"({differences(header, self.identity)}); run that command again, or choose "
+                "another folder"
+            )
+        if header is not None and not resume and not completed:
+            raise SkillsimError(
+                f"{self.path}: an unfinished sweep ({len(records)} jobs done); add --resume "
+                "to continue it, or remove the file to start over"
+            )
+        kept = header is not None and resume
+        self.finished: dict[str, Any] = records if kept else {}
+        self.completed = completed and kept
+        self._file = self._open(fresh=not kept)
+
+    def _read(self) -> tuple[dict[str, Any] | None, dict[str, Any], bool]:
+        """The sweep, the finished jobs and whether it completed, of the file at ``path``
+        (None, {}, False: no file)."""
+        try:
+            lines = self.path.read_bytes().splitlines()
+        except FileNotFoundError:
+            lines = []
+        except OSError as exc:
+            raise SkillsimError(f"{self.path}: cannot read ({exc.strerror or exc})") from None
+        if not lines:  # no file, or one a crash left before its first line
+            return None, {}, False
+        try:
+            first = json.loads(lines[0])
+        except ValueError:
+            first = None
+        if (
+            not isinstance(first, dict)
+            or first.get("skillsim_journal") != FORMAT
+            or not isinstance(first.get("sweep"), dict)
+        ):
+            raise SkillsimError(
+                f"{self.path}: not a skillsim journal (format {FORMAT}); remove it or choose "
+                "another folder"
+            )
+        records: dict[str, Any] = {}
+        completed = False
+        for line in lines[1:]:
+            try:
+                record = json.loads(line)
+            except ValueError:
+                continue  # cut short by a crash: that job runs again
+            if isinstance(record, dict) and "job" in record and "output" in record:
+                records[str(record["job"])] = decode(record["output"])
+            elif record == {"complete": True}:
+                completed = True
+        return first["sweep"], records, completed
+
+    def _open(self, fresh: bool) -> IO[bytes]:
+        """The file, locked and ready to append to (a fresh one: with its header only)."""
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            handle = self.path.open("ab", buffering=0)
+        except OSError as exc:
+            raise OutputError(f"{self.path}: cannot write ({exc.strerror or exc})") from None
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.close()
+            raise SkillsimError(f"{self.path}: another skillsim run is writing it") from None
+        try:
+            if fresh:
+                handle.truncate(0)
+                self._append(handle, {"skillsim_journal": FORMAT, "sweep": self.identity})
+            elif handle.tell() and not self.path.read_bytes().endswith(b"\n"):
+                self._append(handle, None)  # end the line a crash cut short
+        except OutputError:
+            handle.close()
+            if fresh:
+                self.path.unlink(missing_ok=True)  # ours, and empty
+            raise
+        return handle
+
+    def _append(self, handle: IO[bytes], record: dict[str, Any] | None) -> None:
+        """Write ``record`` as one line (None: only the line's end) and sync it."""
+        line = b"" if record is None else json.dumps(record, allow_nan=False).encode()
+        try:
+            handle.write(line + b"\n")
+            handle.flush()
+            os.fsync(handle.fileno())
+        except OSError as exc:
+            raise OutputError(f"{self.path}: cannot write ({exc.strerror or exc})") from None
+
+    def record(self, key: str, output: Any) -> None:
+        """Append the finished job ``key`` with its ``output``."""
+        self._append(self._file, {"job": key, "output": encode(output)})
+        self.finished[key] = output
+
+    def complete(self) -> None:
+        """Mark the sweep finished, its outputs written."""
+        if not self.completed:
+            self._append(self._file, {"complete": True})
+            self.completed = True
+
+    def close(self) -> None:
+        """Release the file (and its lock)."""
+        self._file.close()
+
+    def __enter__(self) -> Journal:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

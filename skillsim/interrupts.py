@@ -30,7 +30,12 @@ def exit_code(exc: BaseException) -> int:
     return EXIT_SIGTERM if isinstance(exc, Terminated) else EXIT_SIGINT
 
 
+#: non-empty once SIGTERM arrived under :func:`sigterm_raises` (see :func:`recovered`)
+_sigterm_arrived: list[int] = []
+
+
 def _raise_terminated(signum: int, frame: object) -> None:
+    _sigterm_arrived.append(signum)
     raise Terminated()
 
 
@@ -62,6 +67,16 @@ def held() -> Iterator[None]:
     if arrived:
         message = "it arrived while the outputs were written; they are complete"
         raise Terminated(message) if arrived[0] == signal.SIGTERM else KeyboardInterrupt(message)
+
+
+def recovered() -> KeyboardInterrupt:
+    """The interrupt a signal meant, for a library (Ray's wait) that turns every signal into
+    a plain ``KeyboardInterrupt``: :class:`Terminated` if SIGTERM arrived (forgotten then),
+    else a ``KeyboardInterrupt``."""
+    if _sigterm_arrived:
+        _sigterm_arrived.clear()
+        return Terminated()
+    return KeyboardInterrupt()
 
 
 def ignore_in_worker() -> None:

@@ -209,7 +209,10 @@ class _Ray:
         return self._remotes[function].remote(job)
 
     def finished(self, handles: list[Any]) -> list[Any]:
-        done, _ = self._ray.wait(handles, num_returns=1)
+        try:
+            done, _ = self._ray.wait(handles, num_returns=1)
+        except KeyboardInterrupt:  # Ray's wait makes SIGTERM one too
+            raise interrupts.recovered() from None
         return done
 
     def outcome(self, handle: Any) -> tuple[bool, Any]:

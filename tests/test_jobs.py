@@ -119,7 +119,7 @@ def test_a_journal_refuses_another_sweep_and_an_unfinished_one_without_resume(tm
     changed = {"config": {"seeds": 4, "hand": "left"}}
     with pytest.raises(SkillsimError, match=r"config\.seeds: 10 in the journal, 4 now"):
         Journal(path, changed, resume=True)
-    with pytest.raises(SkillsimError, match="unfinished sweep .* add --resume"):
+    with pytest.raises(SkillsimError, match=r"unfinished sweep .* add --resume"):
         Journal(path, changed, resume=False)
     with Journal(path, {"config": {"seeds": 10, "hand": "left"}}, resume=True) as journal:
         assert journal.finished == {"0": [1.5]}

@@ -5,8 +5,8 @@ always strictly valid."""
 from __future__ import annotations
 
 import contextlib
-import json
 import errno
+import json
 import os
 import stat
 import threading

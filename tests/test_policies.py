@@ -103,7 +103,8 @@ def test_compare_writes_paired_results(tmp_path, capsys):
         capsys,
     )  # fmt: skip
     assert code == 0 and "path RMSE" in printed
-    assert {p.name for p in out.iterdir()} == {"results.csv", "summary.md", "compare.png", "journal.jsonl"}
+    written = {"results.csv", "summary.md", "compare.png", "journal.jsonl"}
+    assert {p.name for p in out.iterdir()} == written
     rows = list(csv.DictReader((out / "results.csv").open()))
     assert [(r["policy"], r["seed"]) for r in rows] == [
         ("none", "0"), ("none", "1"), ("fixture", "0"), ("fixture", "1")

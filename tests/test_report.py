@@ -32,9 +32,7 @@ def test_fig5_claims_mentor_and_trainee_skill(model):
 def test_fig6_transfer_on_left_hand_windows(model):
     windows = report.squiggly_windows("left", 6, seed=100)
     summaries = {
-        method: report.transfer_summary(
-            report.transfer_rows(model, windows, method)
-        )
+        method: report.transfer_summary(report.transfer_rows(model, windows, method))
         for method in report.METHODS
     }
     skill, paper = summaries["skill"], summaries["paper"]

@@ -45,9 +45,10 @@ import numpy as np
 from skillsim import scenario
 from skillsim.batch import BatchSession
 from skillsim.config import SkillsimError, bounded, check_bounds, require, to_dict
-from skillsim.jobs import Backend, JobFailed, Tracker, run_jobs, untracked
+from skillsim.jobs import Backend, JobFailed, run_jobs
 from skillsim.journal import Journal
 from skillsim.outputs import atomic
+from skillsim.progress import Tracker, untracked
 from skillsim.resources import digest, model_path, scenarios_dir
 from skillsim.session import Session, SessionConfig, SimulationDiverged
 from skillsim.skillnet.data import Trial

@@ -18,10 +18,11 @@ import contextlib
 import dataclasses
 import importlib.metadata
 import importlib.util
+import itertools
 import os
 import signal
 from collections import deque
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import AbstractContextManager
@@ -34,10 +35,6 @@ from skillsim.journal import Journal
 from skillsim.outputs import write_folder
 from skillsim.resources import source_digest
 
-#: ``tracker(label, unit, total)``: a context manager that gives ``update(done, status="")``
-#: for a job of ``total`` units (the CLI passes ``skillsim.terminal.progress``)
-Tracker = Callable[[str, str, int], AbstractContextManager[Callable[..., None]]]
-
 #: how often a job runs at most (the first try and one retry)
 ATTEMPTS = 2
 
@@ -45,18 +42,14 @@ ATTEMPTS = 2
 RAY_EXTRA = "pip install 'skillsim[cluster]'"
 
 
-@contextlib.contextmanager
-def untracked(label: str, unit: str, total: int) -> Iterator[Callable[..., None]]:
-    """The :data:`Tracker` that shows nothing."""
-    yield lambda *args, **kwargs: None
-
-
 @dataclasses.dataclass(frozen=True)
 class Backend:
     """Where a sweep's jobs run. ``kind`` "local": ``workers`` processes of this machine (1:
     this process). ``kind`` "ray": the Ray cluster at ``address`` (else ``$RAY_ADDRESS``),
-    or, with neither, a local Ray of ``workers`` CPUs started for the run; ``runtime_env``
-    is Ray's runtime environment for the run's tasks (e.g. ``{"pip": ["skillsim"]}``)."""
+    or, with neither, a local Ray of ``workers`` CPUs started for the run (a cluster runs as
+    many jobs at once as it has CPUs); ``runtime_env`` is Ray's runtime environment for the
+    run's tasks (e.g. ``{"pip": ["skillsim"]}``). A Ray this process already joined is used
+    as it is, and left running."""
 
     kind: Literal["local", "ray"] = "local"
     workers: int = 2
@@ -106,9 +99,10 @@ class _InProcess:
 
     def __init__(self) -> None:
         self._outcomes: dict[int, tuple[bool, Any]] = {}
+        self._handles = itertools.count()
 
     def submit(self, function: Callable[[Any], Any], job: Any) -> int:
-        handle = len(self._outcomes)
+        handle = next(self._handles)
         try:
             self._outcomes[handle] = (True, function(job))
         except Exception as exc:
@@ -197,7 +191,8 @@ class _Ray:
                     log_to_driver=False,
                 )
             except Exception as exc:
-                raise ConfigError(f"--ray-address {address}: {_one_line(exc)}") from None
+                what = f"--ray-address {address}" if address else "--backend ray (a local Ray)"
+                raise ConfigError(f"{what}: cannot start ({_one_line(exc)})") from None
             finally:
                 signal.signal(signal.SIGTERM, sigterm)
         self._remotes: dict[Callable, Any] = {}

@@ -30,10 +30,11 @@ import torch
 
 from skillsim import cohort, compare, jobs, mentors, plots, scenario, trainee
 from skillsim.config import SkillsimError
-from skillsim.jobs import Backend, JobFailed, SweepInterrupted, Tracker, run_jobs, untracked
+from skillsim.jobs import Backend, JobFailed, SweepInterrupted, run_jobs
 from skillsim.journal import Journal
 from skillsim.outputs import to_json, writing
 from skillsim.policy import GuidanceConfig
+from skillsim.progress import Tracker, untracked
 from skillsim.scenario import PATH_OUTLINE_POINTS
 from skillsim.skillnet.data import sliding_windows
 from skillsim.skillnet.model import SkillNetConfig, expert_probability

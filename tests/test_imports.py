@@ -81,7 +81,7 @@ def test_skillnet_and_metrics_reach_neither_mujoco_nor_the_simulator():
         "skillsim.config",
         "skillsim.metrics",
         "skillsim.outputs",
-        "skillsim.jobs",  # the progress protocol (standard library only)
+        "skillsim.progress",  # the progress protocol (standard library only)
         "skillsim.interrupts",
     }
     for module in MODULES:

@@ -18,7 +18,7 @@ import torch
 from torch import nn
 
 from skillsim.config import to_dict
-from skillsim.jobs import Tracker, untracked
+from skillsim.progress import Tracker, untracked
 from skillsim.skillnet.data import (
     AXIS_PERMUTATIONS,
     DataError,

@@ -46,7 +46,7 @@ class CourseEnv(gym.Env):
 
     Args:
         policy: the built-in policy whose gain the action sets (default the ``fixture``).
-        config: the course (its ``policies``, ``learners`` and ``workers`` are not used); the
+        config: the course (its ``policies`` and ``learners`` are not used); the
             learner is drawn from the reset seed.
     """
 

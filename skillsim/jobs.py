@@ -121,32 +121,48 @@ class _InProcess:
 
 class _Pool:
     """Jobs in ``workers`` processes of a ``ProcessPoolExecutor``, at most one per worker at
-    a time, so that a worker that dies charges a failed attempt only to jobs it may have
-    run; the pool is then started again."""
+    a time. A worker that dies breaks the pool, which fails every job in flight and cannot
+    say whose worker died; the pool is started again and those jobs are retried one at a
+    time, so a job that kills its worker fails alone and the others are not charged twice."""
 
     def __init__(self, backend: Backend) -> None:
-        self.capacity = backend.workers
+        self._workers = backend.workers
         self._executor = self._start()
         self._broken = False
+        self._suspects = 0  # jobs in flight when the pool broke, not yet rerun to an end
+        self._alone: set[Future] = set()  # their reruns
+
+    @property
+    def capacity(self) -> int:
+        return 1 if self._suspects else self._workers
 
     def _start(self) -> ProcessPoolExecutor:
-        return ProcessPoolExecutor(self.capacity, initializer=interrupts.ignore_in_worker)
+        return ProcessPoolExecutor(self._workers, initializer=interrupts.ignore_in_worker)
 
     def submit(self, function: Callable[[Any], Any], job: Any) -> Future:
         if self._broken:
             self._executor.shutdown(wait=True)
             self._executor, self._broken = self._start(), False
-        return self._executor.submit(function, job)
+        future = self._executor.submit(function, job)
+        if self._suspects:
+            self._alone.add(future)
+        return future
 
     def finished(self, handles: list[Future]) -> list[Future]:
         done, _ = wait(handles, return_when=FIRST_COMPLETED)
         return [h for h in handles if h in done]
 
     def outcome(self, handle: Future) -> tuple[bool, Any]:
+        alone = handle in self._alone
+        if alone:
+            self._alone.discard(handle)
+            self._suspects -= 1
         try:
             return True, handle.result()
         except BrokenProcessPool:
             self._broken = True
+            if not alone:
+                self._suspects += 1
             return False, "its worker process died (killed, or out of memory)"
         except Exception as exc:
             return False, _one_line(exc)
@@ -289,7 +305,7 @@ def run_jobs(
                 if ok:
                     finished(index, output)
                 elif attempts[index] < ATTEMPTS:
-                    queue.append(index)
+                    queue.appendleft(index)  # retried next (the pool's suspects run alone)
                 else:
                     finished(index, JobFailed(output, attempts[index]))
     except BaseException as exc:  # an interrupt, or an error of ours: stop the workers first

@@ -175,14 +175,18 @@ def compare_tables(
 ) -> list[Table]:
     """One table per hand, titled ``title(hand)``, of mean ± std per policy (``skillsim
     compare``); ``summary`` maps (policy, hand) to its runs, diverged runs and (mean, std) of
-    every measure in ``labels``."""
+    every measure in ``labels``. A policy without figures for a hand (its runs failed) has
+    no column there, and a hand without any has no table."""
     tables = []
     for hand in hands:
+        shown = [policy for policy in policies if (policy, hand) in summary]
+        if not shown:
+            continue
         table = Table(box=box.SIMPLE_HEAD, title=title(hand))
         table.add_column("measure")
-        for policy in policies:
+        for policy in shown:
             table.add_column(policy, justify="right")
-        entries = [summary[(policy, hand)] for policy in policies]
+        entries = [summary[(policy, hand)] for policy in shown]
         table.add_row("diverged runs", *(f"{e['diverged']}/{e['runs']}" for e in entries))
         for measure, label in labels.items():
             table.add_row(label, *(f"{e[measure][0]:.3g}\n±{e[measure][1]:.2g}" for e in entries))

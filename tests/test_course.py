@@ -241,6 +241,23 @@ def test_course_command_writes_its_files_and_recordings(tmp_path, capsys):
     assert entities["/course/none/tracking_rmse_mm"][False] == 7
 
 
+def test_a_course_whose_job_fails_is_reported_and_the_others_finish(tmp_path, monkeypatch):
+    (tmp_path / "killer.py").write_text(
+        "import os\n\ndef policy(observation):\n    os._exit(3)  # the worker dies\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))  # the forked workers import it too
+    config = CourseConfig(policies=("none", "killer:policy"), learners=1, sessions=1, trials=1)
+    rows, summary, _ = course.sweep(config, tmp_path / "out")
+    assert {r["policy"] for r in rows} == {"none"} and len(rows) == 6
+    [failed] = summary["failed"]
+    assert failed["policy"] == "killer:policy" and failed["learners"] == [0]
+    assert "worker process died" in failed["error"]
+    assert strict_json(tmp_path / "out" / "summary.json")["failed"] == [failed]
+    assert (
+        "**Failed**: the courses of killer:policy" in (tmp_path / "out" / "summary.md").read_text()
+    )
+
+
 @pytest.mark.parametrize(
     ("args", "message"),
     [

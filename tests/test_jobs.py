@@ -81,6 +81,14 @@ def test_a_worker_that_dies_costs_its_job_one_attempt(folder):
     assert _runs(folder, -1) == 2
 
 
+def test_a_job_that_always_kills_its_worker_fails_alone(folder):
+    jobs = [(str(folder), -1, 9), (str(folder), 5, 0), (str(folder), 6, 0), (str(folder), 7, 0)]
+    out = run_jobs(_flaky, jobs, Backend(workers=2))
+    assert out[0] == JobFailed("its worker process died (killed, or out of memory)", 2)
+    assert out[1:] == [10, 12, 14]
+    assert _runs(folder, -1) == 2 and max(_runs(folder, v) for v in (5, 6, 7)) <= 2
+
+
 def test_a_journal_keeps_finished_jobs_and_a_resumed_run_skips_them(folder):
     path = folder / "journal.jsonl"
     jobs = [(str(folder), v, 0) for v in (1, 2, 3)]

@@ -117,6 +117,40 @@ def test_compare_writes_paired_results(tmp_path, capsys):
     assert "| fixture | left | 2 | 0 |" in (out / "summary.md").read_text()
 
 
+def test_a_policy_that_kills_its_worker_fails_its_runs_and_not_the_sweep(
+    tmp_path, capsys, monkeypatch
+):
+    (tmp_path / "killer.py").write_text(
+        "import os\n\ndef policy(observation):\n    os._exit(3)  # the worker dies\n"
+    )
+    monkeypatch.syspath_prepend(str(tmp_path))  # the forked workers import it too
+    out = tmp_path / "cmp"
+    code, _, err = run_cli(
+        [
+            "compare",
+            "--policies",
+            "none,killer:policy",
+            "--hands",
+            "left",
+            "--seeds",
+            "8",
+            "--duration",
+            "3",
+            "--workers",
+            "2",
+            "--out",
+            str(out),
+        ],
+        capsys,
+    )  # fmt: skip  (two jobs: a batch of 8 runs per policy)
+    assert code == 0, err
+    rows = list(csv.DictReader((out / "results.csv").open()))
+    assert [r["status"] for r in rows] == ["done"] * 8 + ["failed"] * 8
+    assert all("worker process died" in r["error"] for r in rows[8:])
+    assert all(r["error"] == "" and float(r["tracking_rmse_mm"]) > 0 for r in rows[:8])
+    assert "**Failed**: 8 runs failed twice" in (out / "summary.md").read_text()
+
+
 def test_compare_rejects_unknown_policies_before_running(capsys):
     code, _, err = run_cli(["compare", "--policies", "none,bogus", "--seeds", "1"], capsys)
     assert code == 2 and "bogus" in err and len(err.strip().splitlines()) == 1

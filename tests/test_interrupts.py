@@ -22,6 +22,14 @@ SKILLSIM = str(Path(sys.executable).with_name("skillsim"))
 RERUN = str(Path(sys.executable).with_name("rerun"))
 
 
+def _default_signals() -> None:
+    """In the child: SIGINT and SIGTERM at their defaults, so that Python installs its Ctrl-C
+    handler even when the tests were started in the background of a shell without job
+    control (which ignores SIGINT in what it starts)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 class Running:
     """A `skillsim` subprocess whose stderr lines are read as they come."""
 
@@ -34,6 +42,7 @@ class Running:
             stdout=subprocess.DEVNULL,
             stderr=subprocess.PIPE,
             text=True,
+            preexec_fn=_default_signals,
             **popen,
         )
         self.lines: queue.Queue[str | None] = queue.Queue()

@@ -5,8 +5,10 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import pytest
 
 from skillsim import cohort
+from skillsim.jobs import Backend, SweepInterrupted
 from skillsim.trainee import HandProfile
 
 SMALL = cohort.CohortConfig(subjects_per_class=2, tasks=("circle",), trial_s=21.0, split="unit")
@@ -75,6 +77,27 @@ def test_a_damaged_cache_file_is_regenerated(tmp_path, monkeypatch):
     cached.write_bytes(cached.read_bytes()[:100])
     again = cohort.generate(SMALL)
     np.testing.assert_array_equal(first[0].positions, again[0].positions)
+
+
+def test_an_interrupted_cohort_goes_on_from_its_journal(tmp_path, monkeypatch):
+    monkeypatch.setenv("SKILLSIM_CACHE", str(tmp_path))
+    config = dataclasses.replace(SMALL, subjects_per_class=9)  # 18 trials: 2 batches
+    seen: list[int] = []
+
+    def stop_after_the_first_batch(done: int, total: int) -> None:
+        seen.append(done)
+        raise KeyboardInterrupt  # as Ctrl-C would, once the first batch is journaled
+
+    with pytest.raises(SweepInterrupted):
+        cohort.generate(config, Backend(workers=1), stop_after_the_first_batch)
+    (journal,) = (tmp_path / "cohorts").glob("*.journal.jsonl")
+    seen.clear()
+    resumed = cohort.generate(config, Backend(workers=1), lambda done, _: seen.append(done))
+    assert seen == [16, 18]  # the journaled batch counted at once, only the other one run
+    assert not journal.exists() and len(list((tmp_path / "cohorts").glob("*.npz"))) == 1
+    whole = cohort.generate(config, use_cache=False)
+    for a, b in zip(resumed, whole, strict=True):
+        np.testing.assert_array_equal(a.positions, b.positions)
 
 
 def test_a_batch_of_cohort_trials_is_each_trial_alone():

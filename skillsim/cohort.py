@@ -46,7 +46,7 @@ from skillsim import scenario
 from skillsim.batch import BatchSession
 from skillsim.config import SkillsimError, bounded, check_bounds, require, to_dict
 from skillsim.jobs import Backend, JobFailed, run_jobs
-from skillsim.journal import Journal
+from skillsim.journal import Journal, JournalLocked
 from skillsim.outputs import atomic
 from skillsim.progress import Tracker, untracked
 from skillsim.resources import digest, model_path, scenarios_dir
@@ -321,7 +321,8 @@ def _simulate(
     journal_path = None if cache is None else cache.with_name(f"{key}.journal.jsonl")
     journaled = contextlib.nullcontext(None)
     if journal_path is not None:
-        journaled = Journal(journal_path, {"cohort": key}, resume=True)
+        with contextlib.suppress(JournalLocked):  # another run builds it: both simulate
+            journaled = Journal(journal_path, {"cohort": key}, resume=True)
     with journaled as journal:
         done = run_jobs(_run_batch, batches, backend, progress, sizes, journal)
         failed = [(k, out) for k, out in enumerate(done) if isinstance(out, JobFailed)]

@@ -301,20 +301,28 @@ def run(
     failed twice (policy, learners, error). ``progress(done, total)`` counts courses. With a
     ``journal``, jobs it has are not run again and each finished one is recorded. An
     interrupt raises :class:`SweepInterrupted` whose ``results`` are the rows of the courses
-    that finished."""
+    that finished and the groups that failed."""
     jobs = plan(config)
     sizes = [len(learners) for _, _, learners in jobs]
     try:
         courses = run_jobs(_course_job, jobs, backend, progress, sizes, journal)
     except SweepInterrupted as exc:
-        exc.results = [row for rows in exc.results if isinstance(rows, list) for row in rows]
+        exc.results = _rows_and_failures(jobs, exc.results)
         raise
+    return _rows_and_failures(jobs, courses)
+
+
+def _rows_and_failures(
+    jobs: list[tuple[CourseConfig, str, tuple[int, ...]]], outputs: list
+) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
+    """The rows of the jobs that finished, in job order, and the groups whose job failed."""
+    rows = [row for out in outputs if isinstance(out, list) for row in out]
     failed = [
         {"policy": policy, "learners": list(learners), "error": out.error}
-        for (_, policy, learners), out in zip(jobs, courses, strict=True)
+        for (_, policy, learners), out in zip(jobs, outputs, strict=True)
         if isinstance(out, JobFailed)
     ]
-    return [row for rows in courses if isinstance(rows, list) for row in rows], failed
+    return rows, failed
 
 
 def sweep(
@@ -334,13 +342,16 @@ def sweep(
         try:
             rows, failed = run(config, backend, progress, journal)
         except SweepInterrupted as exc:
-            partial = exc.results
+            partial, failed = exc.results
             done = len({(r["policy"], r["learner"]) for r in partial})
             head = f"{done} of {len(config.policies) * config.learners} courses finished"
             writes = []
             if partial and out is not None:
                 keeps = f"{out / 'trials.csv'} keeps them"
-                writes.append((out, lambda f: write(partial, config, f, complete=False), keeps))
+                kept = summarize(partial, config, failed)
+                writes.append(
+                    (out, lambda f: write(partial, config, f, complete=False, summary=kept), keeps)
+                )
             if partial and record is not None:
                 has = f"{record} has their recordings"
                 writes.append((record, lambda f: write_recordings(partial, config, f), has))

@@ -42,6 +42,7 @@ def _raise_terminated(signum: int, frame: object) -> None:
 @contextlib.contextmanager
 def sigterm_raises() -> Iterator[None]:
     """Within the block, SIGTERM raises :class:`Terminated` (restored afterwards)."""
+    _sigterm_arrived.clear()
     previous = signal.signal(signal.SIGTERM, _raise_terminated)
     try:
         yield

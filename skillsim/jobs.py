@@ -4,7 +4,8 @@ generator): independent jobs on a local process pool or on Ray, with the same re
 * A job is a picklable module-level function and its argument; it carries its seeds, so
   nothing depends on where, when or in which order it runs. Results come back in job order.
 * A job that raises, or whose worker dies (a lost node), is run once more; a second failure
-  gives a :class:`JobFailed` in its place and the sweep goes on.
+  gives a :class:`JobFailed` in its place and the sweep goes on. (With one local worker the
+  jobs run in this process: a job that kills its process ends the sweep.)
 * With a :class:`~skillsim.journal.Journal`, every finished job is recorded as it finishes
   and jobs the journal already has are not run again (``--resume``).
 * An interrupt (Ctrl-C, SIGTERM) stops our own workers and nothing else: the local pool's
@@ -22,7 +23,7 @@ import itertools
 import os
 import signal
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from contextlib import AbstractContextManager
@@ -33,10 +34,14 @@ from skillsim import interrupts
 from skillsim.config import ConfigError, to_dict
 from skillsim.journal import Journal
 from skillsim.outputs import write_folder
-from skillsim.resources import source_digest
+from skillsim.resources import digest, source_digest
 
 #: how often a job runs at most (the first try and one retry)
 ATTEMPTS = 2
+
+#: what became of a job: it finished, it failed (charged an attempt), or it was lost with
+#: others when a worker died and whose job killed it is unknown (not charged)
+DONE, FAILED, LOST = "done", "failed", "lost"
 
 #: the command that installs the Ray back-end
 RAY_EXTRA = "pip install 'skillsim[cluster]'"
@@ -98,87 +103,121 @@ class _InProcess:
     capacity = 1
 
     def __init__(self) -> None:
-        self._outcomes: dict[int, tuple[bool, Any]] = {}
+        self._outcomes: dict[int, tuple[str, Any]] = {}
         self._handles = itertools.count()
 
     def submit(self, function: Callable[[Any], Any], job: Any) -> int:
         handle = next(self._handles)
         try:
-            self._outcomes[handle] = (True, function(job))
+            self._outcomes[handle] = (DONE, function(job))
         except Exception as exc:
-            self._outcomes[handle] = (False, _one_line(exc))
+            self._outcomes[handle] = (FAILED, _one_line(exc))
         return handle
 
     def finished(self, handles: list[int]) -> list[int]:
         return handles
 
-    def outcome(self, handle: int) -> tuple[bool, Any]:
+    def outcome(self, handle: int) -> tuple[str, Any]:
         return self._outcomes.pop(handle)
 
-    def close(self, interrupted: bool, pending: list[int]) -> None:
+    def close(self, abandoned: bool, pending: list[int]) -> None:
         pass
 
 
 class _Pool:
     """Jobs in ``workers`` processes of a ``ProcessPoolExecutor``, at most one per worker at
-    a time. A worker that dies breaks the pool, which fails every job in flight and cannot
-    say whose worker died; the pool is started again and those jobs are retried one at a
-    time, so a job that kills its worker fails alone and the others are not charged twice."""
+    a time. A worker that dies breaks the pool, which fails every job in flight without
+    saying whose worker died: those are :data:`LOST`, and the pool starts again."""
 
     def __init__(self, backend: Backend) -> None:
-        self._workers = backend.workers
+        self.capacity = backend.workers
         self._executor = self._start()
-        self._broken = False
-        self._suspects = 0  # jobs in flight when the pool broke, not yet rerun to an end
-        self._alone: set[Future] = set()  # their reruns
-
-    @property
-    def capacity(self) -> int:
-        return 1 if self._suspects else self._workers
 
     def _start(self) -> ProcessPoolExecutor:
-        return ProcessPoolExecutor(self._workers, initializer=interrupts.ignore_in_worker)
+        return ProcessPoolExecutor(self.capacity, initializer=interrupts.ignore_in_worker)
 
     def submit(self, function: Callable[[Any], Any], job: Any) -> Future:
-        if self._broken:
+        try:
+            return self._executor.submit(function, job)
+        except BrokenProcessPool:  # a worker died: its jobs in flight come back lost
             self._executor.shutdown(wait=True)
-            self._executor, self._broken = self._start(), False
-        future = self._executor.submit(function, job)
-        if self._suspects:
-            self._alone.add(future)
-        return future
+            self._executor = self._start()
+            return self._executor.submit(function, job)
 
     def finished(self, handles: list[Future]) -> list[Future]:
         done, _ = wait(handles, return_when=FIRST_COMPLETED)
         return [h for h in handles if h in done]
 
-    def outcome(self, handle: Future) -> tuple[bool, Any]:
-        alone = handle in self._alone
-        if alone:
-            self._alone.discard(handle)
-            self._suspects -= 1
+    def outcome(self, handle: Future) -> tuple[str, Any]:
         try:
-            return True, handle.result()
+            return DONE, handle.result()
         except BrokenProcessPool:
-            self._broken = True
-            if not alone:
-                self._suspects += 1
-            return False, "its worker process died (killed, or out of memory)"
+            return LOST, "its worker process died (killed, or out of memory)"
         except Exception as exc:
-            return False, _one_line(exc)
+            return FAILED, _one_line(exc)
 
-    def close(self, interrupted: bool, pending: list[Future]) -> None:
-        if interrupted:
+    def close(self, abandoned: bool, pending: list[Future]) -> None:
+        if abandoned:
             # Python 3.14's ProcessPoolExecutor.terminate_workers; before it, its processes
             for process in list((self._executor._processes or {}).values()):
                 process.terminate()
         self._executor.shutdown(wait=True, cancel_futures=True)
 
 
+def _start_ray(backend: Backend) -> None:
+    """``ray.init`` for ``backend``: its cluster's address (or ``$RAY_ADDRESS``'s), else a
+    local Ray of ``backend.workers`` CPUs. Our SIGTERM handler stays (``ray.init`` would
+    replace it with ``sys.exit``); a failed start leaves no Ray behind."""
+    import ray
+
+    address = backend.address or os.environ.get("RAY_ADDRESS") or None
+    where = {"address": address} if address else {}
+    if not address:
+        where = {"address": "local", "num_cpus": backend.workers, "include_dashboard": False}
+    sigterm = signal.getsignal(signal.SIGTERM)
+    try:
+        ray.init(
+            **where, runtime_env=backend.runtime_env, logging_level="ERROR", log_to_driver=False
+        )
+    except SystemExit as exc:  # SIGTERM arrived while Ray's handler was in force
+        ray.shutdown()
+        raise interrupts.Terminated() from exc
+    except BaseException as exc:
+        ray.shutdown()
+        if not isinstance(exc, Exception):
+            raise
+        what = f"the Ray at {address}" if address else "a local Ray"
+        raise ConfigError(f"--backend ray: cannot start {what} ({_one_line(exc)})") from None
+    finally:
+        signal.signal(signal.SIGTERM, sigterm)
+
+
+@contextlib.contextmanager
+def started(backend: Backend) -> Iterator[None]:
+    """Within the block, the Ray of a ``ray`` back-end is up (started here unless this process
+    already joined one, and then shut down at the end, whatever ends the block), so that every
+    :func:`run_jobs` of one command shares it. Nothing for the local back-end."""
+    if backend.kind != "ray":
+        yield
+        return
+    import ray
+
+    if ray.is_initialized():
+        yield
+        return
+    _start_ray(backend)
+    try:
+        yield
+    finally:
+        with interrupts.held():
+            ray.shutdown()
+
+
 class _Ray:
-    """Jobs as Ray tasks of one CPU each, on the cluster at the backend's address or on a
-    local Ray started here (and shut down by :meth:`close`). Ray does not retry them itself:
-    :func:`run_jobs` does, the same way for every back-end."""
+    """Jobs as Ray tasks of one CPU each, on the Ray this process joined, or on one started
+    here (and shut down by :meth:`close`). Ray does not retry them itself: :func:`run_jobs`
+    does, the same way for every back-end. A worker or node that Ray lost fails only the
+    task it ran."""
 
     capacity = 1 << 30  # every job at once: Ray queues them
 
@@ -186,31 +225,9 @@ class _Ray:
         import ray
 
         self._ray = ray
-        address = backend.address or os.environ.get("RAY_ADDRESS") or None
         self._ours = not ray.is_initialized()
         if self._ours:
-            where = (
-                {"address": address}
-                if address
-                else {
-                    "address": "local",
-                    "num_cpus": backend.workers,
-                    "include_dashboard": False,
-                }
-            )
-            sigterm = signal.getsignal(signal.SIGTERM)  # ray.init replaces it with sys.exit
-            try:
-                ray.init(
-                    **where,
-                    runtime_env=backend.runtime_env,
-                    logging_level="ERROR",
-                    log_to_driver=False,
-                )
-            except Exception as exc:
-                what = f"--ray-address {address}" if address else "--backend ray (a local Ray)"
-                raise ConfigError(f"{what}: cannot start ({_one_line(exc)})") from None
-            finally:
-                signal.signal(signal.SIGTERM, sigterm)
+            _start_ray(backend)
         self._remotes: dict[Callable, Any] = {}
 
     def submit(self, function: Callable[[Any], Any], job: Any) -> Any:
@@ -226,18 +243,20 @@ class _Ray:
             raise interrupts.recovered() from None
         return done
 
-    def outcome(self, handle: Any) -> tuple[bool, Any]:
+    def outcome(self, handle: Any) -> tuple[str, Any]:
         from ray import exceptions
 
         try:
-            return True, self._ray.get(handle)
+            return DONE, self._ray.get(handle)
+        except KeyboardInterrupt:  # as in finished
+            raise interrupts.recovered() from None
         except exceptions.RayTaskError as exc:  # the job raised: its own exception
             cause = exc.cause if isinstance(exc.cause, BaseException) else exc
-            return False, _one_line(cause)
-        except exceptions.RayError as exc:  # a worker or node lost, an object lost
-            return False, f"Ray lost the job ({_one_line(exc)})"
+            return FAILED, _one_line(cause)
+        except exceptions.RayError as exc:  # its worker or node lost, an object lost
+            return FAILED, f"Ray lost the job ({_one_line(exc)})"
 
-    def close(self, interrupted: bool, pending: list[Any]) -> None:
+    def close(self, abandoned: bool, pending: list[Any]) -> None:
         for handle in pending:
             with contextlib.suppress(Exception):
                 self._ray.cancel(handle, force=True)
@@ -284,37 +303,51 @@ def run_jobs(
     queue = deque(k for k in range(len(jobs)) if k not in done)
     if not queue:
         return [done[k] for k in range(len(jobs))]
-    if backend.kind == "ray":
-        runner: _InProcess | _Pool | _Ray = _Ray(backend)
-    elif backend.workers > 1 and len(queue) > 1:
-        runner = _Pool(backend)
-    else:
-        runner = _InProcess()
     attempts = dict.fromkeys(queue, 0)
     pending: dict[Any, int] = {}
+    lost: set[int] = set()  # lost with others when a worker died: rerun one at a time
+    alone: set[int] = set()  # submitted while the lost ones run one at a time
+    runner: _InProcess | _Pool | _Ray | None = None
     failure: BaseException | None = None
     try:
+        if backend.kind == "ray":
+            runner = _Ray(backend)
+        elif backend.workers > 1:
+            runner = _Pool(backend)
+        else:
+            runner = _InProcess()
         while queue or pending:
-            while queue and len(pending) < runner.capacity:
+            while queue and len(pending) < (1 if lost else runner.capacity):
                 index = queue.popleft()
                 attempts[index] += 1
+                if lost:
+                    alone.add(index)
+                else:
+                    alone.discard(index)
                 pending[runner.submit(function, jobs[index])] = index
             for handle in runner.finished(list(pending)):
                 index = pending.pop(handle)
-                ok, output = runner.outcome(handle)
-                if ok:
+                status, output = runner.outcome(handle)
+                if status == LOST and index not in alone:  # whose worker died is unknown
+                    attempts[index] -= 1
+                    lost.add(index)
+                    queue.appendleft(index)
+                elif status == DONE:
+                    lost.discard(index)
                     finished(index, output)
                 elif attempts[index] < ATTEMPTS:
-                    queue.appendleft(index)  # retried next (the pool's suspects run alone)
+                    queue.appendleft(index)  # retried next (alone, if it was lost)
                 else:
+                    lost.discard(index)
                     finished(index, JobFailed(output, attempts[index]))
     except BaseException as exc:  # an interrupt, or an error of ours: stop the workers first
         failure = exc
-    try:
-        with interrupts.held():
-            runner.close(failure is not None, list(pending))
-    except KeyboardInterrupt as exc:
-        failure = failure or exc
+    if runner is not None:
+        try:
+            with interrupts.held():
+                runner.close(failure is not None, list(pending))
+        except KeyboardInterrupt as exc:
+            failure = failure or exc
     if isinstance(failure, KeyboardInterrupt):
         raise SweepInterrupted([done.get(k) for k in range(len(jobs))]) from failure
     if failure is not None:
@@ -322,28 +355,41 @@ def run_jobs(
     return [done[k] for k in range(len(jobs))]
 
 
+def _named_files(data: Any) -> list[str]:
+    """The strings in ``data`` (a config as data) that name existing files."""
+    if isinstance(data, dict):
+        return [name for value in data.values() for name in _named_files(value)]
+    if isinstance(data, list):
+        return [name for value in data for name in _named_files(value)]
+    return [data] if isinstance(data, str) and data and Path(data).is_file() else []
+
+
 def identity(command: str, config: Any) -> dict[str, Any]:
     """What a sweep's journal must match to be resumed: the command, its config as data, the
-    skillsim version and the digest of its source and data (where to run it is not part of
-    it: a sweep begun on one back-end may be resumed on another)."""
+    digests of the files it names (a scenario, weights, a mentor), the skillsim version and
+    the digest of its source and data. Where it runs is not part of it: a sweep begun on one
+    back-end may be resumed on another."""
+    data = to_dict(config)
     return {
         "command": command,
-        "config": to_dict(config),
+        "config": data,
+        "files": {name: digest([Path(name)]) for name in dict.fromkeys(_named_files(data))},
         "skillsim": importlib.metadata.version("skillsim"),
         "source": source_digest(),
     }
 
 
 def journal_for(
-    out: Path | None, identity: dict[str, Any], resume: bool
+    out: Path | None, sweep: dict[str, Any], resume: bool
 ) -> AbstractContextManager[Journal | None]:
-    """The :class:`Journal` of a sweep whose outputs go to the folder ``out``
-    (``out/journal.jsonl``), or none without ``out`` (then ``resume`` is an error)."""
+    """The :class:`Journal` of the sweep ``sweep`` (its :func:`identity`) whose outputs go to
+    the folder ``out`` (``out/journal.jsonl``), or none without ``out`` (then ``resume`` is
+    an error)."""
     if out is None:
         if resume:
             raise ConfigError("--resume: needs --out, the folder that holds the sweep's journal")
         return contextlib.nullcontext(None)
-    return Journal(out / Journal.NAME, identity, resume)
+    return Journal(out / Journal.NAME, sweep, resume)
 
 
 def keep_interrupted(

@@ -30,6 +30,10 @@ from skillsim.outputs import OutputError
 FORMAT = 1
 
 
+class JournalLocked(SkillsimError):
+    """Another process holds the journal."""
+
+
 def encode(value: Any) -> Any:
     """``value`` (dicts with str keys, lists, tuples, str, int, float, bool, None, NumPy
     scalars and arrays) as JSON-ready data that :func:`decode` turns back into an equal
@@ -174,7 +178,7 @@ class Journal:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             handle.close()
-            raise SkillsimError(f"{self.path}: another skillsim run is writing it") from None
+            raise JournalLocked(f"{self.path}: another skillsim run is writing it") from None
         try:
             if fresh:
                 handle.truncate(0)
@@ -210,7 +214,10 @@ class Journal:
             self.completed = True
 
     def close(self) -> None:
-        """Release the file (and its lock)."""
+        """Release the file (and its lock); a journal without any finished job is removed
+        (there is nothing to resume)."""
+        if not self.finished and not self.completed:
+            self.path.unlink(missing_ok=True)
         self._file.close()
 
     def __enter__(self) -> Journal:

@@ -74,7 +74,7 @@ def test_a_failed_job_is_retried_once_then_reported_and_the_sweep_goes_on(folder
     assert [_runs(folder, v) for v in (1, 2, 3, 4)] == [1, 2, 2, 1]
 
 
-def test_a_worker_that_dies_costs_its_job_one_attempt(folder):
+def test_a_job_lost_with_its_worker_runs_again_alone_and_finishes(folder):
     jobs = [(str(folder), -1, 1), (str(folder), 5, 0), (str(folder), 6, 0)]
     out = run_jobs(_flaky, jobs, Backend(workers=2))
     assert out == [-2, 10, 12]
@@ -86,7 +86,15 @@ def test_a_job_that_always_kills_its_worker_fails_alone(folder):
     out = run_jobs(_flaky, jobs, Backend(workers=2))
     assert out[0] == JobFailed("its worker process died (killed, or out of memory)", 2)
     assert out[1:] == [10, 12, 14]
-    assert _runs(folder, -1) == 2 and max(_runs(folder, v) for v in (5, 6, 7)) <= 2
+    # lost with its neighbour (not charged), then twice alone; the others at most once more
+    assert _runs(folder, -1) == 3 and max(_runs(folder, v) for v in (5, 6, 7)) <= 2
+
+
+def test_a_job_on_its_retry_is_not_failed_by_a_neighbour_that_kills_its_worker(folder):
+    jobs = [(str(folder), 1, 1), (str(folder), -2, 9), (str(folder), 3, 0)]
+    out = run_jobs(_flaky, jobs, Backend(workers=2))
+    assert out[0] == 2 and out[2] == 6  # job 1 raised once; its retry was lost, not charged
+    assert isinstance(out[1], JobFailed)
 
 
 def test_a_journal_keeps_finished_jobs_and_a_resumed_run_skips_them(folder):
@@ -136,7 +144,8 @@ def test_a_journal_refuses_another_sweep_and_an_unfinished_one_without_resume(tm
         journal.complete()
     with Journal(path, changed, resume=False) as journal:  # a completed sweep is replaced
         assert journal.finished == {}
-    assert json.loads(path.read_text().splitlines()[0])["sweep"] == changed
+        assert json.loads(path.read_text().splitlines()[0])["sweep"] == changed
+    assert not path.exists()  # with no finished job, nothing to resume: removed
 
 
 def test_a_line_cut_short_by_a_crash_is_run_again_and_a_foreign_file_is_left_alone(tmp_path):

@@ -149,6 +149,7 @@ def test_a_policy_that_kills_its_worker_fails_its_runs_and_not_the_sweep(
     assert all("worker process died" in r["error"] for r in rows[8:])
     assert all(r["error"] == "" and float(r["tracking_rmse_mm"]) > 0 for r in rows[:8])
     assert "**Failed**: 8 runs failed twice" in (out / "summary.md").read_text()
+    assert "skillsim: 8 runs failed twice and have no figures; the first: killer:policy" in err
 
 
 def test_compare_rejects_unknown_policies_before_running(capsys):

@@ -9,7 +9,7 @@ from pathlib import Path
 import click
 
 from skillsim import terminal
-from skillsim.jobs import RAY_EXTRA, Backend
+from skillsim.jobs import RAY_EXTRA, Backend, started
 from skillsim.policy import GuidanceConfig
 from skillsim.scenario import check_duration
 from skillsim.trainee import PROFILES
@@ -79,7 +79,8 @@ def backend_options(command: Callable) -> Callable:
     @functools.wraps(command)
     def with_backend(*args, workers: int, backend: str, ray_address: str | None, **kwargs):
         where = Backend(kind=backend, workers=workers, address=ray_address)
-        return command(*args, backend=where, **kwargs)
+        with started(where):  # one Ray for the whole command, shut down however it ends
+            return command(*args, backend=where, **kwargs)
 
     options = [
         option(

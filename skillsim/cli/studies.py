@@ -189,6 +189,13 @@ def compare_command(
     title = f"{scenario} · {{}} hand · {seeds} paired seeds · mean ± std".format
     for table in terminal.compare_tables(compare.table(rows), labels, policies, hands, title):
         terminal.stdout.print(table)
+    failed = [r for r in rows if r["status"] == "failed"]
+    if failed:
+        terminal.stderr.print(
+            f"skillsim: {len(failed)} runs failed twice and have no figures; the first: "
+            f"{failed[0]['policy']} {failed[0]['hand']} seed {failed[0]['seed']}: "
+            f"{failed[0]['error']}"
+        )
     say_written(written)
 
 
@@ -234,6 +241,12 @@ def course(
     with terminal.progress("training", "courses", total) as update:
         _, summary, written = course_mod.sweep(
             config, out, record, backend, resume, lambda done, _: update(done)
+        )
+    for group in summary["failed"]:
+        learners = ", ".join(map(str, group["learners"]))
+        terminal.stderr.print(
+            f"skillsim: the courses of {group['policy']} learners {learners} failed twice: "
+            f"{group['error']}"
         )
     say_written(written)
     terminal.print_text(course_mod.markdown(summary, config))

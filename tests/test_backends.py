@@ -82,7 +82,7 @@ def test_ray_retries_a_failed_job_once_and_survives_a_dead_worker(local_ray, tmp
 
 def test_a_sweep_stopped_on_ray_resumes_on_the_local_pool_with_the_same_files(tmp_path, capsys):
     args = ["compare", "--policies", "none,skill,damping,fixture", "--hands", "left,right",
-            "--seeds", "4", "--duration", "40", "--workers", "2"]  # fmt: skip
+            "--seeds", "4", "--duration", "21", "--workers", "2"]  # fmt: skip
     before = ray_processes()
     run = Running([*args, "--out", "cut", "--backend", "ray"], tmp_path)
     run.wait_for(r"comparing: ([89]|1\d|2[0-4])/32 runs")

@@ -194,7 +194,6 @@ def _servo_together(
     size_g = len(group)
     errors: list[SimulationDiverged | None] = [None] * size_g
     alive = np.ones(size_g, dtype=bool)
-    failed = False  # since ``live`` was last drawn from ``alive``
 
     def fail(j: int, exc: Exception) -> None:
         nonlocal failed
@@ -232,13 +231,14 @@ def _servo_together(
         for j, (s, d) in enumerate(zip(group, devices, strict=True))
     ]
     live = [trial for trial, on in zip(trials, alive, strict=True) if on]
-    failed = False
+    failed = False  # since ``live`` was last drawn from ``alive``
     tip = np.zeros((size_g, 3))
     total = np.zeros((size_g, 3))
     energy = np.zeros(size_g)
     peak = np.array([s.peak_force for s in group])
     every_quantised = bool(quantised.all())
     every_started = bool(started.all())
+    timed = any(batch.reads_time for _, batch in batches)
     rows_of = jacobians.transpose(1, 2, 0)  # x, y, z rows of (nv, G), as motor_torques reads
     for step in range(steps):
         for j, model, data, xpos, _, jacobian, site in live:
@@ -256,7 +256,7 @@ def _servo_together(
         force = stiffness * (reference - encoder) - damping * velocity + offset
         for rows, batch in batches:
             force[rows] += batch.force(encoder[rows], velocity[rows], times[rows])
-        if batches:
+        if timed:
             times = times + sim_dt  # MuJoCo's clock, advanced by mj_step2
         for j in singles:
             if alive[j]:

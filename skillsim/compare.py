@@ -188,7 +188,7 @@ def _rows(batch: list[Job], output: list[dict[str, Any]] | JobFailed | None) -> 
     if isinstance(output, list):
         return output
     status, error = ("not run", None) if output is None else ("failed", output.error)
-    return [not_run(policy, hand, seed, status, error) for policy, _, _, hand, seed, _ in batch]
+    return [empty_row(policy, hand, seed, status, error) for policy, _, _, hand, seed, _ in batch]
 
 
 def run(
@@ -245,7 +245,7 @@ def sweep(
     return rows, written
 
 
-def not_run(
+def empty_row(
     policy: str, hand: str, seed: int, status: str = "not run", error: str | None = None
 ) -> dict[str, Any]:
     """The row of a run without figures: one an interrupt kept from running ("not run"), or

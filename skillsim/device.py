@@ -105,8 +105,7 @@ class Device:
         rng: np.random.Generator,
     ) -> None:
         self.model, self.data, self.config, self.rng = model, data, config, rng
-        self._qpos = np.array([model.joint(j).qposadr[0] for j in JOINTS])
-        self._qpos_ids = self._qpos.tolist()
+        self._qpos_ids = [int(model.joint(j).qposadr[0]) for j in JOINTS]
         self._dof = as_slice([model.joint(j).dofadr[0] for j in JOINTS])
         #: the motors' slice of ``data.ctrl`` (3, N m), the tip site's id, and the
         #: translational Jacobian buffer that ``mj_jacSite`` fills, (3, nv)
@@ -126,8 +125,8 @@ class Device:
         #: the Jacobian's columns of the yaw, shoulder and elbow joints, and the motors' ctrl
         #: indices (q1, q2, q3 order)
         self.joint_dofs = tuple(model.joint(j).dofadr[0] for j in JOINTS)
-        self.motor_ids = tuple(model.actuator(a).id for a in MOTORS)
         assert isinstance(self.motor_slice, slice), "the motors are declared one after the other"
+        self.motor_ids = tuple(range(self.motor_slice.start, self.motor_slice.stop))
 
     # --- state -------------------------------------------------------------------------------
     def joint_angles(self) -> np.ndarray:
@@ -138,7 +137,7 @@ class Device:
 
     def set_joint_angles(self, q: np.ndarray) -> None:
         """Place the arm at Phantom angles ``q`` (3,) rad, at rest, and update kinematics."""
-        self.data.qpos[self._qpos] = _PHANTOM_TO_MUJOCO @ np.asarray(q, dtype=float)
+        self.data.qpos[self._qpos_ids] = _PHANTOM_TO_MUJOCO @ np.asarray(q, dtype=float)
         self.data.qvel[self._dof] = 0.0
         mujoco.mj_forward(self.model, self.data)
 

@@ -256,6 +256,8 @@ class _SkillServoBatch(ServoBatch):
     """:meth:`SkillGuidance.servo_force` of G policies on (G, 3) arrays, row by row the same
     arithmetic (inactive rows give zero and keep their state)."""
 
+    reads_time = False
+
     def __init__(self, policies: list[SkillGuidance]) -> None:
         self.policies = policies
         column = lambda name: np.array([getattr(p, name) for p in policies], dtype=float)  # noqa: E731
@@ -384,9 +386,12 @@ class _CancellerServoBatch(ServoBatch):
     """:meth:`TremorCanceller.servo_force` of G policies on (G, 3) arrays, row by row the
     same arithmetic."""
 
+    reads_time = False
+
     def __init__(self, policies: list[TremorCanceller]) -> None:
         self.policies = policies
         self.started = np.array([p.memory is not None for p in policies])[:, None]
+        self.every_started = bool(self.started.all())
         #: x[n-1], x[n-2], y[n-1], y[n-2], each (G, 3)
         memory = np.array([np.zeros((3, 4)) if p.memory is None else p.memory for p in policies])
         self.memory = [memory[:, :, m] for m in range(4)]
@@ -397,9 +402,12 @@ class _CancellerServoBatch(ServoBatch):
         self.dt = policies[0].dt
 
     def force(self, encoder: np.ndarray, velocity: np.ndarray, t: np.ndarray) -> np.ndarray:
-        x1, x2 = (np.where(self.started, m, encoder) for m in self.memory[:2])
-        y1, y2 = (np.where(self.started, m, 0.0) for m in self.memory[2:])
-        self.started = np.ones_like(self.started)
+        x1, x2, y1, y2 = self.memory
+        if not self.every_started:  # a filter starts at rest on the current position
+            x1, x2 = (np.where(self.started, m, encoder) for m in (x1, x2))
+            y1, y2 = (np.where(self.started, m, 0.0) for m in (y1, y2))
+            self.started = np.ones_like(self.started)
+            self.every_started = True
         b0, b1, b2, a1, a2 = self.coefficients
         band = b0 * encoder + b1 * x1 + b2 * x2 - a1 * y1 - a2 * y2
         self.memory = [encoder, x1, band, y1]

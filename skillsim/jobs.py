@@ -215,9 +215,9 @@ def started(backend: Backend) -> Iterator[None]:
 
 class _Ray:
     """Jobs as Ray tasks of one CPU each, on the Ray this process joined, or on one started
-    here (and shut down by :meth:`close`). Ray does not retry them itself: :func:`run_jobs`
-    does, the same way for every back-end. A worker or node that Ray lost fails only the
-    task it ran."""
+    here (:func:`started`, ended by :meth:`close`). Ray does not retry them itself:
+    :func:`run_jobs` does, the same way for every back-end. A worker or node that Ray lost
+    fails only the task it ran."""
 
     capacity = 1 << 30  # every job at once: Ray queues them
 
@@ -225,9 +225,8 @@ class _Ray:
         import ray
 
         self._ray = ray
-        self._ours = not ray.is_initialized()
-        if self._ours:
-            _start_ray(backend)
+        self._up = contextlib.ExitStack()
+        self._up.enter_context(started(backend))
         self._remotes: dict[Callable, Any] = {}
 
     def submit(self, function: Callable[[Any], Any], job: Any) -> Any:
@@ -260,8 +259,7 @@ class _Ray:
         for handle in pending:
             with contextlib.suppress(Exception):
                 self._ray.cancel(handle, force=True)
-        if self._ours:
-            self._ray.shutdown()
+        self._up.close()  # shuts down the Ray started here, and only that one
 
 
 def run_jobs(
@@ -394,25 +392,23 @@ def journal_for(
 
 def keep_interrupted(
     exc: SweepInterrupted,
-    finished: str,
+    head: str,
     writes: list[tuple[Path, Callable[[Path], list[Path]], str]],
     journal: Journal | None,
 ) -> NoReturn:
     """Write what the interrupted sweep ``exc`` kept and raise the ``KeyboardInterrupt`` that
-    says so: ``finished`` ("3 of 8 runs finished"), then each of ``writes`` (folder, writer,
-    what it keeps) written with the interrupts held, then the ``journal`` that resumes it."""
+    says so: ``head`` ("3 of 8 runs finished"), then each of ``writes`` (folder, writer, what
+    it keeps) written with the interrupts held, then the ``journal`` that resumes it (when it
+    has a finished job: an empty one is removed as it closes)."""
     kept = []
     with interrupts.held():
         for folder, writer, note in writes:
             write_folder(folder, writer)
             kept.append(note)
-    if journal is not None:
-        kept.append(
-            f"{journal.path} has every finished job: the same command with --resume goes on"
-        )
-    raise KeyboardInterrupt(
-        "; ".join([finished, *(kept or ["nothing written"])])
-    ) from exc.__cause__
+    if journal is not None and journal.finished:
+        kept.append(f"{journal.path} has every finished job: --resume goes on from there")
+    message = "; ".join([head, *(kept or ["nothing written"])])
+    raise KeyboardInterrupt(message) from exc.__cause__
 
 
 def publish(out: Path, writer: Callable[[Path], list[Path]], journal: Journal | None) -> list[Path]:

@@ -97,6 +97,12 @@ def differences(before: dict[str, Any], now: dict[str, Any], most: int = 3) -> s
     return "; ".join(shown) + (f"; and {len(keys) - most} more" if len(keys) > most else "")
 
 
+def _ends_a_line(handle: IO[bytes]) -> bool:
+    """Whether the file of ``handle`` is empty or ends with a line's end (reads one byte)."""
+    end = handle.seek(0, os.SEEK_END)
+    return end == 0 or os.pread(handle.fileno(), 1, end - 1) == b"\n"
+
+
 class Journal:
     """The journal at ``path`` of the sweep ``identity`` (JSON-ready data), open for
     appending; ``finished`` holds the outputs of the jobs it already has, by key.
@@ -171,7 +177,7 @@ class Journal:
         """The file, locked and ready to append to (a fresh one: with its header only)."""
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            handle = self.path.open("ab", buffering=0)
+            handle = self.path.open("a+b", buffering=0)
         except OSError as exc:
             raise OutputError(f"{self.path}: cannot write ({exc.strerror or exc})") from None
         try:
@@ -183,7 +189,7 @@ class Journal:
             if fresh:
                 handle.truncate(0)
                 self._append(handle, {"skillsim_journal": FORMAT, "sweep": self.identity})
-            elif handle.tell() and not self.path.read_bytes().endswith(b"\n"):
+            elif not _ends_a_line(handle):
                 self._append(handle, None)  # end the line a crash cut short
         except OutputError:
             handle.close()

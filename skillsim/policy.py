@@ -226,6 +226,9 @@ class ServoBatch:
     gives, bit for bit: :meth:`force` at every physics step, then :meth:`close` hands each
     policy its state back."""
 
+    #: whether :meth:`force` reads its times (False: the batch does not keep them current)
+    reads_time = True
+
     def force(self, encoder: np.ndarray, velocity: np.ndarray, t: np.ndarray) -> np.ndarray:
         """The forces (G, 3) N at encoder readings (G, 3) m, filtered velocities (G, 3) m/s
         and times (G,) s."""

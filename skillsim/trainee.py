@@ -290,9 +290,8 @@ class Trainee:
                 involuntary += displacement_to_force(
                     spectrum, n_steps, dt, self.apparent_mass, p.damping_ns_m, p.stiffness_n_m
                 )
-        #: involuntary muscle force at every physics step, (n_steps, 3) N
-        self.involuntary_force = involuntary
-        #: the same as a shift of the hand's set point, force / K, (n_steps, 3) m
+        #: the involuntary muscle force at every physics step as a shift of the hand's set
+        #: point, force / K, (n_steps, 3) m
         self._involuntary_shift = involuntary / p.stiffness_n_m
         sdt = self.sim.sample_dt
         drift = np.zeros_like(self.targets)

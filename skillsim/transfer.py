@@ -190,8 +190,7 @@ class Transfer:
             out = self.model(_as_batch(self.mentor))
         self.mentor_grams = [gram(f) for f in out.features]
         self.mentor_expert = float(out.expert_prob[0])
-        self.mentor_tremor = metrics.tremor_energy(self.mentor, self.rate_hz)
-        self.mentor_noise = metrics.noise_energy(self.mentor, self.rate_hz)
+        self.mentor_tremor, self.mentor_noise = metrics.tremor_and_noise(self.mentor, self.rate_hz)
         #: equal for two transfers that give the same results (method, config, SkillNet's
         #: weights, mentor): a batch runs their windows in one call
         self.batch_key = (type(self), config, _fingerprint(self.model), self.mentor.tobytes())

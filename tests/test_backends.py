@@ -86,6 +86,7 @@ def test_a_sweep_stopped_on_ray_resumes_on_the_local_pool_with_the_same_files(tm
     before = ray_processes()
     run = Running([*args, "--out", "cut", "--backend", "ray"], tmp_path)
     run.wait_for(r"comparing: ([89]|1\d|2[0-4])/32 runs")
+    assert ray_processes() - before  # its Ray is seen while it runs (so its end can be)
     run.proc.send_signal(signal.SIGTERM)
     code, lines = run.finish()
     assert code == 143

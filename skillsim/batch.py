@@ -26,7 +26,14 @@ import numpy as np
 
 from skillsim.device import motor_torques
 from skillsim.policy import GuidancePolicy, Observation, ServoBatch, ServoCommand
-from skillsim.session import Ended, Session, SessionConfig, SimulationDiverged, servo_law
+from skillsim.session import (
+    Ended,
+    Session,
+    SessionConfig,
+    SimulationDiverged,
+    TrialLearner,
+    servo_law,
+)
 
 
 class BatchInterrupted(KeyboardInterrupt):
@@ -46,12 +53,14 @@ class BatchSession:
             samples for all.
         policies: the trials' guidance policies (default, or None for one: built from its
             config, as :class:`Session` does).
+        learners: the trials' learners (:class:`~skillsim.session.TrialLearner`; None: none).
     """
 
     def __init__(
         self,
         configs: Sequence[SessionConfig],
         policies: Sequence[GuidancePolicy | None] | None = None,
+        learners: Sequence[TrialLearner | None] | None = None,
     ) -> None:
         if not configs:
             raise ValueError("a batch needs at least one trial")
@@ -64,7 +73,11 @@ class BatchSession:
                     f"{first.n_samples}"
                 )
         policies = policies if policies is not None else [None] * len(configs)
-        self.sessions = [Session(c, p) for c, p in zip(configs, policies, strict=True)]
+        learners = learners if learners is not None else [None] * len(configs)
+        self.sessions = [
+            Session(c, p, learner)
+            for c, p, learner in zip(configs, policies, learners, strict=True)
+        ]
 
     def run(self, progress: Callable[[int, int], None] | None = None) -> list[Ended]:
         """Simulate every trial; one outcome per trial, in order. ``progress(done, total)``

@@ -66,9 +66,14 @@ class GuidanceConfig:
     fading and growing guidance, not schedules).
     ``aan_forgetting``, ``aan_gain_per_mm``, ``aan_deadband_mm``: ``assist-as-needed``
     (Emken, Benitez & Reinkensmeyer 2007): gain_{k+1} = f gain_k + g max(0, e_k - d),
-    clipped to [0, 1], e_k the last trial's tracking RMSE in mm, starting at 1 (values are
-    assumptions: the paper's f and g were not retrieved; d is the ``expert`` profile's
-    unguided tracking error).
+    clipped to [0, 1], e_k the last practice trial's tracking RMSE in mm, starting at 1.
+    Unset (the default), f and g are derived from the learner (Emken et al.: the robot must
+    forget faster than the human, f_R < f_H): f is the learner's fast retention A_f, below
+    both of its processes' retention, and g = (1 - f) / (e_1 - d), e_1 the first practice
+    trial's error, so that the gain holds at 1 while the error stays at e_1 and settles
+    at (e - d) / (e_1 - d) as the learner improves (a derivation, not a published setting:
+    the paper's f and g were not retrieved). d is the ``expert`` profile's unguided tracking
+    error (an assumption).
     ``augmentation_gain``: the factor G by which ``error-augmentation`` amplifies the error
     from the path (Patton et al. 2013: 2), by a force (1 - 1/G) ``arm_stiffness_n_m`` (x - p)
     away from the closest path point p, at most ``augmentation_max_force_n`` (1 N, an
@@ -118,8 +123,8 @@ class GuidanceConfig:
     random_force_n: float = bounded(1.0, 0.0, 8.5, "N")
     fading_schedule: typing.Literal["linear", "exponential"] = "linear"
     fading_time_constant: float = bounded(0.33, 0.01, 10.0, "of the practice trials")
-    aan_forgetting: float = bounded(0.8, 0.0, 1.0)
-    aan_gain_per_mm: float = bounded(1.0, 0.0, 100.0, "1/mm")
+    aan_forgetting: float | None = bounded(None, 0.0, 1.0)
+    aan_gain_per_mm: float | None = bounded(None, 0.0, 100.0, "1/mm")
     aan_deadband_mm: float = bounded(0.5, 0.0, 100.0, "mm")
     augmentation_gain: float = bounded(2.0, 1.0, 5.0)
     arm_stiffness_n_m: float = bounded(135.0, 10.0, 2000.0, "N/m")
@@ -184,11 +189,13 @@ class GuidanceStatus:
 class PracticeTrial:
     """What a course (``skillsim.course``) tells a policy before each practice trial:
     ``index`` (from 0) of ``total`` practice trials, and ``last``, the learner's figures of the
-    previous practice trial (``skillsim.trace.summary`` keys, mm; None before the first)."""
+    previous practice trial (``skillsim.trace.summary`` keys, mm; None before the first), and
+    ``retention``, the learner's fastest retention per update (its A_f; None: unknown)."""
 
     index: int
     total: int
     last: dict[str, Any] | None = None
+    retention: float | None = None
 
 
 class GuidancePolicy:

@@ -145,7 +145,26 @@ class NeedlePassing:
         return np.stack([x, dip, 0 * u], axis=-1)
 
 
-PathKind = Squiggly | Circle | Figure8 | Suturing | NeedlePassing
+@dataclasses.dataclass(frozen=True)
+class Line:
+    """A straight line of ``length`` at ``angle_deg`` from local x (open): traced back and
+    forth, each lap one reach out or back, as in the reaching experiments of motor
+    adaptation (Shadmehr & Mussa-Ivaldi 1994; Smith, Ghazizadeh & Shadmehr 2006)."""
+
+    closed: ClassVar[bool] = False
+    length: float = bounded(0.10, MIN_SIZE_M, MAX_SIZE_M, "m")
+    angle_deg: float = bounded(0.0, -180.0, 180.0, "deg")
+
+    def __post_init__(self) -> None:
+        check_bounds(self)
+
+    def points(self, u: np.ndarray) -> np.ndarray:
+        a = math.radians(self.angle_deg)
+        along = self.length * (u - 0.5)
+        return np.stack([math.cos(a) * along, math.sin(a) * along, 0 * u], axis=-1)
+
+
+PathKind = Squiggly | Circle | Figure8 | Suturing | NeedlePassing | Line
 
 PATH_KINDS: dict[str, type[PathKind]] = {
     "squiggly": Squiggly,
@@ -153,6 +172,7 @@ PATH_KINDS: dict[str, type[PathKind]] = {
     "figure8": Figure8,
     "suturing": Suturing,
     "needle_passing": NeedlePassing,
+    "line": Line,
 }
 
 #: Local (x, y, z) axes of a path expressed in device coordinates, one row per local axis.
@@ -163,6 +183,17 @@ PLANES: dict[str, np.ndarray] = {
     "frontal": np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]),
     # a vertical plane pointing away from the user
     "sagittal": np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]]),
+}
+
+
+#: Two device axes spanning each drawing plane, ordered so that their cross product is the
+#: plane's normal among +z, +x, +y: a curl field (rotating velocity) in these axes turns the
+#: same way for every path of the plane (the horizontal plane is (x, y), seen from above, as
+#: on a planar manipulandum).
+FIELD_AXES: dict[str, np.ndarray] = {
+    "horizontal": np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]),
+    "frontal": np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]),
+    "sagittal": np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]),
 }
 
 
@@ -242,6 +273,11 @@ class Scenario:
     def rotation(self) -> np.ndarray:
         """(3, 3) rows = local path axes in device coordinates."""
         return PLANES[self.placement.plane]
+
+    @property
+    def field_axes(self) -> np.ndarray:
+        """(2, 3) rows = the drawing plane's axes for fields and curls (``FIELD_AXES``)."""
+        return FIELD_AXES[self.placement.plane]
 
     def path_points(self, count: int) -> np.ndarray:
         """``count`` points (count, 3) m along the placed path, in device coordinates."""

@@ -18,7 +18,7 @@ import dataclasses
 import math
 import time
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Protocol
 
 import mujoco
 import numpy as np
@@ -61,6 +61,16 @@ MAX_TRACKING_ERROR_M = 0.15
 #: loop counts as unstable (a stable guidance injects millijoules)
 MAX_INJECTED_ENERGY_J = 0.25
 ENERGY_WINDOW_S = 1.0
+
+
+class TrialLearner(Protocol):
+    """What a learning trainee (``skillsim.learning``) does inside a trial: :meth:`begin` when
+    the session starts (e.g. its feedforward for the trial, ``Trainee.set_feedforward``), and
+    :meth:`observe` before every sample period (e.g. learn from the samples so far)."""
+
+    def begin(self, session: Session) -> None: ...
+
+    def observe(self, session: Session, index: int) -> None: ...
 
 
 class SimulationDiverged(SkillsimError):
@@ -151,10 +161,17 @@ class Session:
     Args:
         config: what to simulate.
         policy: the guidance policy (default: built from ``config.guidance``).
+        learner: a trainee that learns during the trial (None: the hand's profile as it is).
     """
 
-    def __init__(self, config: SessionConfig, policy: GuidancePolicy | None = None) -> None:
+    def __init__(
+        self,
+        config: SessionConfig,
+        policy: GuidancePolicy | None = None,
+        learner: TrialLearner | None = None,
+    ) -> None:
         self.config = config
+        self.learner = learner
         self.policy = (
             policy
             if policy is not None
@@ -278,6 +295,8 @@ class Session:
             raise self._policy_failed(0, exc) from exc
         self._peak = 0.0
         self._device_active = True  # motor torques may be non-zero
+        if self.learner is not None:
+            self.learner.begin(self)
         return self.trace
 
     def observe(self, i: int) -> Observation:
@@ -309,9 +328,11 @@ class Session:
         return not idle or self.policy.servo_rate
 
     def begin_period(self, i: int) -> np.ndarray:
-        """Record what the policy did at sample ``i``; the hand's commands for the period,
-        (steps, 3) m."""
+        """Record what the policy did at sample ``i`` (and let the learner see the samples so
+        far); the hand's commands for the period, (steps, 3) m."""
         self._record_guidance(i)
+        if self.learner is not None:
+            self.learner.observe(self, i)
         return self.trainee.hand_commands(i, self.trace.true[i])
 
     def end_period(self, i: int, guided: bool) -> None:

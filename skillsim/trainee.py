@@ -302,21 +302,34 @@ class Trainee:
             if amp > 0:
                 spectrum = amp * band_limited(self.rng, n_samples + 1, sdt, low, high)
                 drift += np.fft.irfft(spectrum, n=n_samples + 1, axis=0)
-        velocity = np.gradient(self.targets, sdt, axis=0)
-        acceleration = np.gradient(velocity, sdt, axis=0)
-        inertial = acceleration @ self.apparent_mass.T
+        #: the target's velocity (m/s) and the force its acceleration takes, M a (N), at the
+        #: sample times, (n_samples + 1, 3) each: what the internal model's feedforward uses
+        self.velocity = np.gradient(self.targets, sdt, axis=0)
+        self.inertial = np.gradient(self.velocity, sdt, axis=0) @ self.apparent_mass.T
         if p.feedforward_damping_ns_m is None:  # one accuracy for the whole internal model
-            offset = p.feedforward_gain * ((inertial + p.damping_ns_m * velocity) / p.stiffness_n_m)
+            force = p.feedforward_gain * (self.inertial + p.damping_ns_m * self.velocity)
         else:
             damping = p.feedforward_damping_ns_m
-            offset = (p.feedforward_gain * inertial + damping * velocity) / p.stiffness_n_m
+            force = p.feedforward_gain * self.inertial + damping * self.velocity
+        #: the target with the hand's slow drift and submovements, (n_samples + 1, 3) m
+        self._drifting = self.targets + drift
         #: planned point before visual correction, (n_samples + 1, 3) m
-        self.plan = self.targets + offset + drift
+        self.plan = self._drifting + force / p.stiffness_n_m
         self.plan[0] = self.targets[0]
         self._seen_error = np.zeros_like(self.targets)
         self._correction = [0.0, 0.0, 0.0]
+        #: the visual correction in the intended point at each sample, (n_samples + 1, 3) m:
+        #: the feedback command, which a learner adds to the error it learns from
+        self.corrections = np.zeros_like(self.targets)
         self._intent = self.plan[0].copy()
         self._ramp = (np.arange(1, steps + 1) / steps)[:, None]
+
+    def set_feedforward(self, first: int, force: np.ndarray) -> None:
+        """From sample ``first`` on, plan with the feedforward ``force`` (n_samples + 1, 3) N
+        that the internal model expects to overcome at each sample (a learner's, updated
+        during the trial): the planned point is the drifting target plus force / K."""
+        first = max(first, 1)  # the plan starts on the target
+        self.plan[first:] = self._drifting[first:] + force[first:] / self.profile.stiffness_n_m
 
     @property
     def intent(self) -> np.ndarray:
@@ -345,6 +358,7 @@ class Trainee:
             ]
         start = self._intent
         self._intent = self.plan[index + 1] + self._correction
+        self.corrections[index + 1] = self._correction
         steps = self.sim.steps_per_sample
         ramp = start + self._ramp * (self._intent - start)
         return ramp + self._involuntary_shift[index * steps : (index + 1) * steps]

@@ -1,19 +1,23 @@
-"""The learning trainee: the internal model, the two-state update, forgetting, variability."""
+"""The learning trainee: the internal model, the per-segment two-state update, the Kalman
+rates, the effort credit, forgetting, variability and the learners' draws."""
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
 import pytest
 
 from skillsim.learning import (
+    GENERIC,
+    MEMORY_SPEED_M_S,
     TWO_STATE,
     Learner,
     LearnerConfig,
     active_share,
-    experienced_error,
+    memory_features,
+    noise_ratio,
+    rates,
     starting_hand,
 )
 from skillsim.scenario import load
@@ -23,78 +27,160 @@ from skillsim.trainee import PROFILES
 TASK = load("squiggly")
 
 
-def _trial(profile, guidance="none", seed=1):
+def _trial(profile, learner=None, guidance="none", seed=1):
+    """A 20 s trial of ``profile`` on squiggly (with ``learner`` learning in it): the
+    session and its trace; the learner has learned from it."""
     config = SessionConfig(
         scenario=TASK, hand=profile, guidance=guidance, seed=seed, duration_s=20.0
     )
-    session = Session(config)
-    return session.run(), session.trainee.apparent_mass
+    session = Session(config, learner=learner)
+    trace = session.run()
+    if learner is not None:
+        learner.learn(session, trace)
+    return session, trace
 
 
-def test_a_learner_before_practice_moves_like_its_starting_hand():
+def _practise(learner, trials, guidance="none"):
+    """``trials`` trials of ``learner``; the learner's figures of each."""
+    figures = []
+    for _ in range(trials):
+        config = SessionConfig(
+            scenario=TASK,
+            hand=learner.profile(),
+            guidance=guidance,
+            seed=learner.next_seed(),
+            duration_s=20.0,
+        )
+        session = Session(config, learner=learner)
+        trace = session.run()
+        error = float(np.sqrt(np.mean(np.sum((trace.true - trace.target) ** 2, axis=1))))
+        figures.append({"rmse_mm": 1e3 * error, **learner.learn(session, trace)})
+    return figures
+
+
+def test_a_learner_moves_like_its_starting_hand_until_it_first_updates():
     start = PROFILES["novice"]
-    learned, _ = _trial(Learner(start, seed=0).profile())
-    plain, _ = _trial(start)
-    np.testing.assert_allclose(learned.true, plain.true, rtol=0, atol=1e-12)
+    learner = Learner(start, seed=0, config=LearnerConfig(update="trial"))
+    _, learned = _trial(learner.profile(), learner)
+    _, plain = _trial(start)
+    np.testing.assert_allclose(learned.true, plain.true, rtol=0, atol=1e-9)
+    assert not np.allclose(learner.internal_model, learner.model_start)  # then it learned
 
 
-def test_the_experienced_damping_error_has_the_sign_of_the_mismatch():
-    start = PROFILES["right"]
-    needed = start.damping_ns_m
-    errors = {}
-    for name, damping in (("under", needed - 4.0), ("over", needed + 8.0)):
-        profile = dataclasses.replace(start, feedforward_damping_ns_m=damping)
-        trace, mass = _trial(profile)
-        errors[name] = experienced_error(trace, mass, profile.stiffness_n_m)[1]
-    # too little damping in the model: the tip lags, and the learner is told to add damping
-    assert errors["under"] > 2.0 > 0 > errors["over"]
-    # a 40 N s/m viscous field is felt as damping the model misses
-    trace, mass = _trial(start, guidance="damping")
-    assert experienced_error(trace, mass, start.stiffness_n_m)[1] > 15.0
-
-
-def test_learning_is_the_two_state_update_of_the_experienced_error():
-    learner = Learner(PROFILES["novice"], seed=0)
+@pytest.mark.parametrize("effort_retention", [True, False])
+def test_the_update_is_the_two_state_models_closed_form_on_synthetic_errors(effort_retention):
+    """Driven by the error its model leaves of a constant perturbation p, the learner's
+    state after n updates is the closed form of the two-state system,
+    x_n = sum_{k < n} M^k b p, M = diag(A) - b 1^T ((I - M)^-1 (I - M^n) b p where I - M
+    is invertible)."""
+    config = LearnerConfig(reliability=False, effort_retention=effort_retention)
+    learner = Learner(PROFILES["right"], seed=0, config=config)
     a_f, b_f, a_s, b_s = TWO_STATE["smith-2006"]
-    model = learner.internal_model.copy()
-    trace, mass = _trial(learner.profile())
-    got = learner.learn(trace, mass)
-    error = np.array([got["error_mass_gain"], got["error_damping_ns_m"]])
-    np.testing.assert_allclose(learner.fast, b_f * error)
-    np.testing.assert_allclose(learner.slow, b_s * error)
-    np.testing.assert_allclose(learner.internal_model, model + (b_f + b_s) * error)
-    fast, slow = learner.fast.copy(), learner.slow.copy()
-    trace, mass = _trial(learner.profile(), seed=2)
-    got = learner.learn(trace, mass)
-    error = np.array([got["error_mass_gain"], got["error_damping_ns_m"]])
-    np.testing.assert_allclose(learner.fast, a_f * fast + b_f * error)
-    np.testing.assert_allclose(learner.slow, a_s * slow + b_s * error)
+    a = np.array([a_f, a_s]) if effort_retention else np.ones(2)
+    b = np.array([b_f, b_s])
+    perturbation = np.zeros_like(learner.fast)
+    perturbation[1:GENERIC] = np.array([[0, 13, 0], [-13, 0, 0], [0, 0, 0]]).ravel()
+    system = np.diag(a) - np.outer(b, np.ones(2))
+    for n in range(1, 61):
+        learner.step(perturbation - (learner.fast + learner.slow))
+        closed = sum(np.linalg.matrix_power(system, k) @ b for k in range(n))
+        np.testing.assert_allclose(learner.fast, closed[0] * perturbation, atol=1e-9)
+        np.testing.assert_allclose(learner.slow, closed[1] * perturbation, atol=1e-9)
+    # with retention (M2) a steady error stays (what is given back each update); without,
+    # the model learns the whole perturbation
+    left = perturbation - (learner.fast + learner.slow)
+    if effort_retention:
+        assert 0.05 < left[2] / perturbation[2] < 0.5
+    else:
+        assert abs(left[2]) < 0.01 * abs(perturbation[2])
 
 
-def test_joiner_smith_parameters_are_the_published_ones():
-    learner = Learner(
-        PROFILES["right"], seed=0, config=LearnerConfig(two_state="joiner-smith-2008")
-    )
-    assert (learner.a_fast, learner.b_fast, learner.a_slow, learner.b_slow) == (
-        0.85,
-        0.11,
-        0.998,
-        0.021,
-    )
+def test_the_error_free_updates_of_a_clamp_show_spontaneous_recovery():
+    """Field A, a few updates of field B until the model is back at zero, then updates with
+    no error (an error clamp): the sum rebounds toward A as the fast state decays first."""
+    learner = Learner(PROFILES["right"], seed=0, config=LearnerConfig(reliability=False))
+    field = np.zeros_like(learner.fast)
+    field[2] = 13.0
+    for _ in range(240):
+        learner.step(field - (learner.fast + learner.slow))
+    while (learner.fast + learner.slow)[2] > 0:
+        learner.step(-field - (learner.fast + learner.slow))
+    clamp = []
+    for _ in range(90):
+        learner.step(np.zeros_like(field))
+        clamp.append((learner.fast + learner.slow)[2])
+    assert max(clamp[:20]) > 0.2 * field[2]  # the rebound
+    assert clamp[-1] < 0.7 * max(clamp)  # and its fade
+
+
+def test_the_kalman_rates_are_the_sets_at_the_reference_hand_and_fall_with_noise():
+    for name, (_, b_f, _, b_s) in TWO_STATE.items():
+        assert rates(name, True, 1.0) == pytest.approx((b_f, b_s), rel=1e-6)
+        assert rates(name, False, 1.0) == pytest.approx((b_f, b_s), rel=1e-6)
+        shaky, steady = rates(name, True, 4.0), rates(name, True, 0.25)
+        assert shaky[0] < b_f < steady[0] and shaky[1] < b_s < steady[1]
+    assert noise_ratio(PROFILES["right"]) == pytest.approx(1.0)
+    assert noise_ratio(PROFILES["novice"]) > 2.0 > 1.0 > noise_ratio(PROFILES["expert"])
+    learner = Learner(PROFILES["novice"], seed=0)
+    _trial(learner.profile(), learner)
+    assert learner._rates()[0] < TWO_STATE["smith-2006"][1]  # a shaky hand learns slower
+
+
+def test_a_viscous_field_is_learned_as_damping_and_a_curl_field_as_a_curl():
+    damped = Learner(PROFILES["right"], seed=0, config=LearnerConfig(update="trial"))
+    _trial(damped.profile(), damped, guidance="damping")
+    assert damped.state()["model_damping_ns_m"] > damped.model_start[1] + 0.2 * 15.0
+    curled = Learner(PROFILES["right"], seed=0)
+    figures = _practise(curled, 4, guidance="field")
+    # Smith et al.'s field A, C = [[0, 13], [-13, 0]] N s/m, is compensated by c > 0
+    assert all(f["error_curl_ns_m"] > 3.0 for f in figures)
+    assert curled.state(TASK)["model_curl_ns_m"] > 5.0
+    assert abs(curled.state(TASK)["model_damping_ns_m"] - curled.model_start[1]) < 3.0
+
+
+def test_practice_is_credited_by_the_learners_own_work():
+    learner = Learner(PROFILES["right"], seed=0)
+    [unguided] = _practise(learner, 1)
+    assert unguided["practice_credit"] == 1.0 and learner.baseline_work["squiggly"] > 0
+    [guided] = _practise(learner, 1, guidance="trajectory")
+    [clamped] = _practise(learner, 1, guidance="channel")
+    [augmented] = _practise(learner, 1, guidance="error-augmentation")
+    # a spring to the target does some of the hand's work, a stiff channel more; error
+    # augmentation makes the hand work at least as hard as alone
+    assert clamped["practice_credit"] < guided["practice_credit"] < 0.95
+    assert augmented["practice_credit"] == 1.0
+    share = Learner(PROFILES["right"], seed=0, config=LearnerConfig(effort_credit=False))
+    _, trace = _trial(share.profile(), None, guidance="random")
+    assert share.practice_credit(trace) == active_share(trace) < 0.5
+    assert active_share(_trial(PROFILES["right"])[1]) == 1.0
+
+
+def test_the_memory_is_tied_to_the_velocities_it_was_learned_at():
+    plane = np.eye(3)[:2]
+    angles = 2 * np.pi * np.arange(8) / 8
+    on_ring = MEMORY_SPEED_M_S * np.stack([np.cos(angles), np.sin(angles), 0 * angles], axis=1)
+    features = memory_features(on_ring, plane)
+    np.testing.assert_allclose(np.diag(features), 1.0)
+    assert features[0, 1] < 0.35 and features[0, 4] < 1e-3  # a neighbour, the opposite
+    fast = memory_features(np.array([[0.2, 0.0, 0.0]]), plane)
+    assert fast.max() < 1e-30  # a path ten times as fast does not use the memory
+    off = Learner(PROFILES["right"], seed=0, config=LearnerConfig(memory=False))
+    assert off.internal_model.size == GENERIC
 
 
 def test_a_day_of_rest_loses_the_fast_state_and_decays_the_slow():
     learner = Learner(PROFILES["novice"], seed=0)
-    trace, mass = _trial(learner.profile())
-    learner.learn(trace, mass)
+    error = np.zeros_like(learner.fast)
+    error[0] = 0.3
+    learner.step(error)
     slow = learner.slow.copy()
     assert np.abs(learner.fast).max() > 0
     learner.rest(2.0)
-    np.testing.assert_array_equal(learner.fast, np.zeros(2))
+    np.testing.assert_array_equal(learner.fast, np.zeros_like(slow))
     np.testing.assert_allclose(learner.slow, 0.9**2 * slow)
 
 
-def test_variability_falls_exponentially_with_active_practice_toward_the_floor():
+def test_variability_falls_exponentially_with_credited_practice_toward_the_floor():
     start = PROFILES["novice"]
     learner = Learner(start, seed=0)
     config = learner.config
@@ -109,31 +195,26 @@ def test_variability_falls_exponentially_with_active_practice_toward_the_floor()
     assert drop.profile().tremor_amp_m == pytest.approx(0.8 * start.tremor_amp_m)
 
 
-def test_active_share_is_the_hands_unless_the_device_does_positive_work():
-    trace, _ = _trial(PROFILES["right"])
-    assert active_share(trace) == 1.0
-    trace, _ = _trial(PROFILES["right"], guidance="damping")  # a damper only takes energy
-    assert active_share(trace) == pytest.approx(1.0, abs=1e-3)
-    # +-1 N of random force does most of the positive work on the stylus
-    trace, _ = _trial(PROFILES["right"], guidance="random")
-    assert 0.0 < active_share(trace) < 0.5
-
-
 def test_unguided_practice_lowers_the_error_and_a_learner_is_its_seed():
     def course(seed):
         learner = Learner(PROFILES["novice"], seed=seed)
-        errors = []
-        for _ in range(8):
-            trace, mass = _trial(learner.profile(), seed=learner.next_seed())
-            errors.append(float(np.sqrt(np.mean(np.sum((trace.true - trace.target) ** 2, 1)))))
-            learner.learn(trace, mass)
-        return errors, learner.state()
+        return [f["rmse_mm"] for f in _practise(learner, 8)], learner.state()
 
     errors, state = course(0)
     assert np.mean(errors[-3:]) < 0.9 * np.mean(errors[:3])
     assert state["jerk_amp_mm"] < 1e3 * PROFILES["novice"].jerk_amp_m
     assert course(0) == (errors, state)
     assert course(1)[0] != errors
+
+
+def test_learners_rates_differ_by_a_log_normal_draw_of_mean_one():
+    config = LearnerConfig(rate_spread=0.3)
+    scales = np.array([Learner(PROFILES["right"], k, config).rate_scale for k in range(2000)])
+    assert scales.mean(axis=0) == pytest.approx([1.0, 1.0], abs=0.03)
+    assert np.log(scales).std(axis=0) == pytest.approx([0.3, 0.3], abs=0.02)
+    again = Learner(PROFILES["right"], 7, config).rate_scale
+    np.testing.assert_array_equal(again, scales[7])
+    assert (Learner(PROFILES["right"], 7).rate_scale == 1.0).all()  # no spread by default
 
 
 def test_a_cohort_learner_is_a_deterministic_draw_per_index():

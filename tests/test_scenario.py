@@ -26,7 +26,8 @@ def test_builtin_target_is_smooth_and_inside_the_workspace(name):
     target = task.target(t)
     assert kinematics.in_workspace(target).all()
     speed = np.linalg.norm(np.diff(target, axis=0), axis=1) * 30
-    assert speed.max() < 0.1  # m/s: a hand-tracing speed
+    # m/s: a hand-tracing speed; a reach's minimum-jerk peak (10 cm in 0.8 s: 0.23 m/s)
+    assert speed.max() < (0.3 if isinstance(task.path, scenario.Line) else 0.1)
     assert np.linalg.norm(target[0] - task.path_points(2)[0]) < 1e-6  # starts at the path start
     jump = np.abs(np.diff(speed)).max() * 30
     assert jump < 1.0  # m/s^2: no jumps in velocity

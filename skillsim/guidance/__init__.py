@@ -4,13 +4,14 @@ import (``import skillsim`` does it):
 * :mod:`~skillsim.guidance.skill`: skill execution on the skill transfer, the paper's
   (``paper``, Eq. 6-7 exactly) and the product's (``skill``);
 * :mod:`~skillsim.guidance.baselines`: ``damping``, ``canceller``, ``fixture``,
-  ``trajectory``, ``channel``, ``field``, ``random``;
+  ``trajectory``, ``channel``, ``field``, ``counter-field``, ``random``;
 * :mod:`~skillsim.guidance.training`: ``fading``, ``assist-as-needed`` (wrappers of another
   policy) and ``error-augmentation``;
 * :mod:`~skillsim.guidance.inputs`: the files they read and the command line's overrides.
 """
 
 from skillsim.guidance.baselines import (
+    CounterField,
     DampingGuidance,
     ErrorClamp,
     ForceField,
@@ -41,6 +42,7 @@ from skillsim.policy import GUIDANCE, WRAPPERS
 
 __all__ = [
     "AssistAsNeeded",
+    "CounterField",
     "DampingGuidance",
     "ErrorAugmentation",
     "ErrorClamp",
@@ -75,6 +77,7 @@ GUIDANCE.update(
         "trajectory": TrajectoryGuidance,
         "channel": ErrorClamp,
         "field": ForceField,
+        "counter-field": CounterField,
         "random": RandomGuidance,
         "fading": lambda config: FadingGuidance(VirtualFixture(config), config),
         "assist-as-needed": lambda config: AssistAsNeeded(VirtualFixture(config), config),

@@ -335,10 +335,12 @@ class ForceField(GuidancePolicy):
     name = "field"
     servo_rate = True
     scalar_servo = True
+    #: the field's sign: ``counter-field`` is the same field turned the other way
+    sign = 1.0
 
     def __init__(self, config: GuidanceConfig) -> None:
         self.config = config
-        self.matrix = tuple(config.field_gain * c for c in config.field_ns_m)
+        self.matrix = tuple(self.sign * config.field_gain * c for c in config.field_ns_m)
 
     def command(self, observation: Observation) -> ServoCommand:
         return ForceCommand(np.zeros(3))
@@ -347,6 +349,14 @@ class ForceField(GuidancePolicy):
         a, b, c, d, e, f, g, h, i = self.matrix
         vx, vy, vz = velocity
         return a * vx + b * vy + c * vz, d * vx + e * vy + f * vz, g * vx + h * vy + i * vz
+
+
+class CounterField(ForceField):
+    """``counter-field``: the ``field`` turned the other way, F = -C v (Smith, Ghazizadeh &
+    Shadmehr 2006's field B after field A)."""
+
+    name = "counter-field"
+    sign = -1.0
 
 
 class RandomGuidance(GuidancePolicy):

@@ -103,18 +103,34 @@ class AssistAsNeeded(ScaledGuidance):
     """``assist-as-needed:POLICY`` (Emken, Benitez & Reinkensmeyer 2007): POLICY whose gain
     for the next practice trial follows the last trial's tracking error,
     gain <- f gain + g max(0, e - d) in [0, 1] (``aan_forgetting``, ``aan_gain_per_mm``,
-    ``aan_deadband_mm``), from 1. Plain ``assist-as-needed`` assists with the ``fixture``."""
+    ``aan_deadband_mm``; f and g derived from the learner where unset, see
+    :class:`~skillsim.policy.GuidanceConfig`), from 1. Plain ``assist-as-needed`` assists
+    with the ``fixture``."""
 
     prefix = "assist-as-needed"
+    #: the robot's forgetting factor without a learner's rate (Emken et al.'s condition
+    #: f_R < f_H holds for any human retention above it; an assumption)
+    DEFAULT_FORGETTING = 0.5
+    #: the first practice trial's tracking error, mm (what g is normalised to)
+    first_error_mm: float | None = None
 
     def begin_trial(self, trial: PracticeTrial) -> None:
         super().begin_trial(trial)
-        if trial.index == 0 or trial.last is None or trial.last["tracking_rmse_mm"] is None:
-            self.gain = 1.0
+        error = None if trial.last is None else trial.last["tracking_rmse_mm"]
+        if trial.index == 0 or error is None:
+            self.gain, self.first_error_mm = 1.0, None
             return
+        if self.first_error_mm is None:  # the first practice trial's, guided at gain 1
+            self.first_error_mm = error
         c = self.config
-        excess = max(0.0, trial.last["tracking_rmse_mm"] - c.aan_deadband_mm)
-        self.gain = min(1.0, max(0.0, c.aan_forgetting * self.gain + c.aan_gain_per_mm * excess))
+        forgetting = c.aan_forgetting
+        if forgetting is None:
+            forgetting = self.DEFAULT_FORGETTING if trial.retention is None else trial.retention
+        per_mm = c.aan_gain_per_mm
+        if per_mm is None:
+            per_mm = (1.0 - forgetting) / max(self.first_error_mm - c.aan_deadband_mm, 0.05)
+        excess = max(0.0, error - c.aan_deadband_mm)
+        self.gain = min(1.0, max(0.0, forgetting * self.gain + per_mm * excess))
 
 
 class ErrorAugmentation(TimedSpring):

@@ -44,6 +44,8 @@ def _coerce(tp: Any, value: Any, where: str) -> Any:
     origin = typing.get_origin(tp)
     if origin in (typing.Union, types.UnionType):
         args = [a for a in typing.get_args(tp) if a is not type(None)]
+        if value is None and len(args) < len(typing.get_args(tp)):  # optional: unset
+            return None
         return _coerce(args[0], value, where)
     bad = ConfigError(f"{where}: expected {_describe(tp)}, got {value!r}")
     if origin is typing.Literal:
@@ -74,6 +76,8 @@ def _coerce(tp: Any, value: Any, where: str) -> Any:
             raise bad
         return value
     if dataclasses.is_dataclass(tp):
+        if isinstance(value, tp):  # built already
+            return value
         if not isinstance(value, Mapping):
             raise ConfigError(f"{where}: expected a table, got {value!r}")
         return build(tp, value, where)
@@ -88,24 +92,31 @@ def field_types(cls: type) -> dict[str, Any]:
 
 def check_keys(cls: type, data: Mapping[str, Any], where: str) -> dict[str, Any]:
     """Validate and coerce the keys of ``data`` against ``cls``'s fields (no construction)."""
+    table = where.removesuffix(": ")
     if not isinstance(data, Mapping):
-        raise ConfigError(f"{where}: expected a table of keys, got {data!r}")
+        raise ConfigError(f"{table}: expected a table of keys, got {data!r}")
     types_ = field_types(cls)
     unknown = sorted(set(data) - set(types_))
     if unknown:
         raise ConfigError(
-            f"{where}: unknown key {unknown[0]!r} (expected one of: {', '.join(sorted(types_))})"
+            f"{table}: unknown key {unknown[0]!r} (expected one of: {', '.join(sorted(types_))})"
         )
-    return {k: _coerce(types_[k], v, f"{where}.{k}") for k, v in data.items()}
+    return {k: _coerce(types_[k], v, _within(where, k)) for k, v in data.items()}
+
+
+def _within(where: str, key: object) -> str:
+    """The name of ``key`` in the table ``where`` (a file's top level ends in ": ")."""
+    return f"{where}{key}" if where.endswith(": ") else f"{where}.{key}"
 
 
 def build(cls: type[T], data: Mapping[str, Any], where: str) -> T:
-    """Construct config dataclass ``cls`` from a TOML table; errors name ``where`` and the key."""
+    """Construct config dataclass ``cls`` from a TOML table; errors name ``where`` and the key
+    (``where`` ending in ": " is a file's top level, e.g. ``"study.toml: "``)."""
     values = check_keys(cls, data, where)
     try:
         return cls(**values)
     except ConfigError as exc:
-        raise ConfigError(f"{where}.{exc}") from None
+        raise ConfigError(_within(where, exc)) from None
 
 
 def replace(obj: T, where: str, **changes: Any) -> T:
@@ -114,7 +125,7 @@ def replace(obj: T, where: str, **changes: Any) -> T:
     try:
         return dataclasses.replace(obj, **values)
     except ConfigError as exc:
-        raise ConfigError(f"{where}.{exc}") from None
+        raise ConfigError(_within(where, exc)) from None
 
 
 def bounded(

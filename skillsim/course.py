@@ -1,21 +1,28 @@
-"""The training protocol (`skillsim course`): guidance judged by what the learner keeps.
+"""Training courses (`skillsim course`): a protocol's groups of learners through their blocks
+of trials, guidance judged by what the learners keep.
 
-Each learner (``skillsim.learning``) does, once per policy and from the same start (paired):
+A course runs a :class:`~skillsim.protocol.Protocol`: every group's learners, drawn from its
+population (each group its own, or the same ones with ``paired``), do the group's blocks in
+order, one trial after another, and learn from every trial (``skillsim.learning``), tests
+included. :class:`CourseConfig` is the command line's shorthand for the classic design:
 
 =============  ===========================================================================
-phase          what
+block          what
 =============  ===========================================================================
-pre            one unguided trial on the practice scenario, one on the transfer scenario
-practice       ``sessions`` x ``trials`` trials guided by the policy, one day apart
+pre            one unguided trial on the practice scenario
+pre_transfer   one on the transfer scenario
+practice-K     ``trials`` trials guided by the group's policy, one session a day apart
 post           ``post_trials`` unguided trials right after the last practice trial
 retention      one unguided trial after ``retention_days`` without practice
 transfer       one unguided trial on the transfer scenario, the same day
 =============  ===========================================================================
 
-The learner learns from every trial it does, tests included. Every trial is measured as
-`skillsim compare` measures a run, plus the learner's state during it and what it
-experienced (``Learner.learn``). Rows are in the order of the jobs (policy x learner), each
-job a learner's whole course, so results do not depend on which worker ran what.
+Every trial is measured as `skillsim compare` measures a run, plus the learner's state
+during it and what it experienced (``Learner.learn``). Rows are in the order of the jobs
+(group x learners), each job a group of learners run in lock-step, so results do not depend
+on which worker ran what. The summary (:func:`summarize`) gives each group's blocks with 95 %
+confidence intervals and the protocol's contrasts as effects with intervals, effect sizes and
+equivalence tests (``skillsim.stats``).
 """
 
 from __future__ import annotations
@@ -23,14 +30,14 @@ from __future__ import annotations
 import csv
 import dataclasses
 import math
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from skillsim import jobs as jobs_mod
-from skillsim import plots
+from skillsim import plots, stats
 from skillsim import scenario as scenario_mod
 from skillsim.batch import BatchSession
 from skillsim.compare import LABELS, MEASURES, measure
@@ -41,61 +48,65 @@ from skillsim.journal import Journal
 from skillsim.learning import Learner, LearnerConfig, starting_hand
 from skillsim.outputs import write_json, writing
 from skillsim.policy import GuidanceConfig, GuidancePolicy, PracticeTrial, policy_factory
-from skillsim.session import (
-    Ended,
-    Session,
-    SessionConfig,
-    SimulationDiverged,
-    ended_trace,
-    run_to_end,
-)
+from skillsim.protocol import Block, Contrast, Group, Population, Protocol, check_hand
+from skillsim.session import Ended, Session, SessionConfig, SimulationDiverged, ended_trace
 from skillsim.trace import Trace
-from skillsim.trainee import PROFILES
 
-#: the learner's state and experience, as columns of trials.csv
+#: the learner's state, and what it experienced in the trial, as columns of trials.csv
 STATE = (
     "model_mass_gain",
     "model_damping_ns_m",
+    "model_curl_ns_m",
     "fast_damping_ns_m",
     "slow_damping_ns_m",
+    "memory_n",
     "wander_amp_mm",
     "jerk_amp_mm",
     "tremor_amp_mm",
     "practice_min",
+)
+EXPERIENCE = (
     "error_mass_gain",
     "error_damping_ns_m",
-    "active_share",
+    "error_curl_ns_m",
+    "practice_credit",
+    "noise_ratio",
 )
 COLUMNS = (
-    "policy",
+    "group",
     "learner",
     "step",
-    "session",
+    "day",
+    "block",
     "trial",
-    "phase",
+    "test",
     "scenario",
+    "policy",
     "guided",
     "gain",
     "status",
     *MEASURES,
     "along_track_mm",
+    "lateral_mm",
+    "channel_curl_ns_m",
     *STATE,
+    *EXPERIENCE,
 )
 
 
 @dataclasses.dataclass(frozen=True)
 class CourseConfig:
-    """A course: every policy in ``policies`` trains ``learners`` learners of ``hand`` (a
-    profile name, or ``cohort:expert`` / ``cohort:novice`` for a draw per learner) for
-    ``sessions`` x ``trials`` practice trials of ``trial_s`` s on ``scenario``.
+    """The classic course as a shorthand (see the module docstring): every policy in
+    ``policies`` is a group of ``learners`` learners of ``hand`` (a profile name, or
+    ``cohort:expert`` / ``cohort:novice`` for a draw per learner), practising ``sessions`` x
+    ``trials`` trials of ``trial_s`` s on ``scenario``; ``paired``: the same learners in
+    every group. The defaults are a quick course, protocol assumptions, not a published
+    design; ``trial_s`` is at least SkillNet's 20 s window, so that every trial has a
+    P(expert). ``smallest_effect_mm``: the smallest retention difference of interest in each
+    policy's contrast with ``none`` (an assumption: about a tenth of a novice's learning)."""
 
-    The defaults are a quick course, protocol assumptions, not a published design: 4
-    learners, 2 sessions of 5 trials a day apart, one post-test, retention after 1 day (the
-    studies in ``docs/course`` set their own). ``trial_s`` is at least SkillNet's 20 s
-    window, so that every trial has a P(expert)."""
-
-    policies: tuple[str, ...] = ("none", "fixture", "damping", "fading")
-    hand: str = "novice"
+    policies: tuple[str, ...] = ("none", "fixture", "trajectory", "fading")
+    hand: str = "cohort:novice"
     learners: int = bounded(4, 1, 1000)
     sessions: int = bounded(2, 1, 100)
     trials: int = bounded(5, 1, 1000)
@@ -105,6 +116,8 @@ class CourseConfig:
     scenario: str = "squiggly"
     transfer_scenario: str = "figure8"
     seed: int = bounded(0, 0, math.inf)
+    paired: bool = False
+    smallest_effect_mm: float = bounded(0.05, 0.0, 10.0, "mm", above=True)
     #: learners of a policy whose courses one worker runs in lock-step (``skillsim.batch``)
     batch: int = bounded(8, 1, 1000)
     guidance: GuidanceConfig = dataclasses.field(default_factory=GuidanceConfig)
@@ -116,10 +129,7 @@ class CourseConfig:
             raise ConfigError(f"policies: expected distinct names, got {list(self.policies)}")
         for policy in self.policies:
             policy_factory(policy)  # an unknown or unloadable policy fails before any trial
-        kinds = [f"cohort:{kind}" for kind in ("expert", "novice")]
-        if self.hand not in PROFILES and self.hand not in kinds:
-            expected = ", ".join([*PROFILES, *kinds])
-            raise ConfigError(f"hand: expected one of {expected}, got {self.hand!r}")
+        check_hand(self.hand, "hand")
         for key in ("scenario", "transfer_scenario"):
             scenario_mod.load(getattr(self, key), key)
 
@@ -127,6 +137,42 @@ class CourseConfig:
     def practice_trials(self) -> int:
         """Practice trials per learner."""
         return self.sessions * self.trials
+
+    def protocol(self) -> Protocol:
+        """The protocol this shorthand stands for: a group per policy."""
+        transfer = self.transfer_scenario
+
+        def blocks(policy: str) -> tuple[Block, ...]:
+            practice = tuple(
+                Block(f"practice-{k + 1}", self.trials, policy, rest_days=float(k > 0))
+                for k in range(self.sessions)
+            )
+            return (
+                Block("pre", 1, test=True),
+                Block("pre_transfer", 1, scenario=transfer, test=True),
+                *practice,
+                Block("post", self.post_trials, test=True),
+                Block("retention", 1, test=True, rest_days=self.retention_days),
+                Block("transfer", 1, scenario=transfer, test=True),
+            )
+
+        contrasts = tuple(
+            Contrast("retention", (policy, "none"), self.smallest_effect_mm)
+            for policy in self.policies
+            if policy != "none" and "none" in self.policies
+        )
+        return Protocol(
+            name=f"course {self.hand} {'/'.join(self.policies)}",
+            source="the skillsim course shorthand",
+            scenario=self.scenario,
+            trial_s=self.trial_s,
+            population=Population(self.hand, self.learners, self.seed, self.paired),
+            groups=tuple(Group(policy, blocks(policy)) for policy in self.policies),
+            contrasts=contrasts,
+            guidance=self.guidance,
+            learner=self.learner,
+            batch=self.batch,
+        )
 
 
 def along_track_mm(trace: Trace) -> float | None:
@@ -142,149 +188,220 @@ def along_track_mm(trace: Trace) -> float | None:
     return 1e3 * float(np.mean(np.sum(error * direction, axis=1))) if moving.any() else None
 
 
-#: one trial of a course's protocol: phase, scenario role ("practice" or "transfer"), the
-#: session index it is recorded under and the trial's index in it
-Step = tuple[str, str, int, int]
+def lateral_mm(trace: Trace) -> float | None:
+    """Mean signed error across the target's direction of motion in the drawing plane, mm:
+    positive to the left of the motion (the direction turned a quarter turn counterclockwise
+    in ``Scenario.field_axes``). A curl field pushes a reach to one side, out and back alike,
+    and its after-effect to the other (Shadmehr & Mussa-Ivaldi 1994)."""
+    if len(trace.time) < 3:
+        return None
+    plane = trace.config.scenario.field_axes
+    velocity = np.gradient(trace.target, trace.config.sim.sample_dt, axis=0) @ plane.T
+    speed = np.linalg.norm(velocity, axis=1)
+    moving = speed > 1e-6
+    if not moving.any():
+        return None
+    left = np.stack([-velocity[:, 1], velocity[:, 0]], axis=1)[moving] / speed[moving, None]
+    error = ((trace.measured - trace.target) @ plane.T)[moving]
+    return 1e3 * float(np.mean(np.sum(error * left, axis=1)))
+
+
+def channel_curl_ns_m(trace: Trace) -> float | None:
+    """In an error-clamp (``channel``) trial, the curl field c (N s/m) that the learner's push
+    into the clamp compensates: the least-squares fit of the clamp's force in the path's plane
+    to c J v + k a + f0, with v and a the target's velocity and acceleration, J v the velocity
+    turned a quarter turn (J = [[0, 1], [-1, 0]]; a curl field of gain c is c J v, Smith,
+    Ghazizadeh & Shadmehr 2006's field A is c = 13) and f0 a constant. A learner who
+    compensates the field fully pushes -c J v, which the clamp meets with c J v: c over the
+    field's gain is the paper's force-field compensation factor. None for another policy or
+    a trial too short."""
+    if trace.config.guidance != "channel" or len(trace.time) < 10:
+        return None
+    plane = trace.config.scenario.field_axes
+    dt = trace.config.sim.sample_dt
+    velocity = np.gradient(trace.target, dt, axis=0) @ plane.T
+    acceleration = np.gradient(velocity, dt, axis=0)
+    turned = np.stack([velocity[:, 1], -velocity[:, 0]], axis=1)
+    count = len(velocity)
+    constant = np.zeros((count, 2, 2))
+    constant[:, 0, 0] = constant[:, 1, 1] = 1.0
+    basis = np.column_stack([turned.ravel(), acceleration.ravel(), constant.reshape(2 * count, 2)])
+    force = (trace.device_force @ plane.T).ravel()
+    coefficients, *_ = np.linalg.lstsq(basis, force, rcond=None)
+    return float(coefficients[0])
+
+
+#: one trial of a course: the block's index in the group and the trial's index in the block
+Step = tuple[int, int]
+
+
+def learner_seed(protocol: Protocol, group: Group, index: int) -> int:
+    """The seed of the ``index``-th learner of ``group``: the same in every group of a
+    ``paired`` population, else the group's own."""
+    population = protocol.population
+    if population.paired:
+        key = [population.seed, index]
+    else:
+        key = [population.seed, protocol.groups.index(group) + 1, index]
+    return int(np.random.SeedSequence(key).generate_state(1)[0])
 
 
 class LearnerCourse:
-    """One learner's course under one policy, trial by trial: :meth:`run` does it all;
-    :meth:`steps` gives the protocol's trials in order, and :meth:`prepare` and
-    :meth:`record` the two halves of a trial (``skillsim/Course-v0`` and a batch of learners
-    run them). ``rows`` holds the trials done, in order."""
+    """One learner's course through ``group``'s blocks, trial by trial: :meth:`run` does it
+    all; :meth:`protocol_steps` gives the trials in order, and :meth:`begin`, :meth:`prepare`
+    and :meth:`record` the parts of one (``skillsim/Course-v0`` and a batch of learners run
+    them). ``guidance`` replaces the group's practice policies (Course-v0's scaled policy).
+    ``rows`` holds the trials done, in order."""
 
     def __init__(
-        self, config: CourseConfig, policy: str, index: int, guidance: GuidancePolicy | None = None
+        self,
+        protocol: Protocol,
+        group: Group,
+        index: int,
+        guidance: GuidancePolicy | None = None,
     ) -> None:
-        self.config = config
-        self.policy_name = policy
+        self.protocol = protocol
+        self.group = group
         self.index = index
-        seed = int(np.random.SeedSequence([config.seed, index]).generate_state(1)[0])
-        self.learner = Learner(starting_hand(config.hand, index, config.seed), seed, config.learner)
-        self.policy = guidance or policy_factory(policy)(config.guidance)
+        seed = learner_seed(protocol, group, index)
+        start = starting_hand(protocol.hand(group), seed % 2**31, protocol.population.seed)
+        self.learner = Learner(start, seed, protocol.learner)
+        self._guidance = guidance
+        #: the policy of each guidance name, kept across blocks (a training policy adapts)
+        self._policies: dict[str, GuidancePolicy] = {}
         self.tasks = {
-            "practice": scenario_mod.load(config.scenario),
-            "transfer": scenario_mod.load(config.transfer_scenario),
+            name: scenario_mod.load(name, "scenario")
+            for name in {protocol.scenario_of(b) for b in group.blocks}
         }
+        self.day = 0.0
         self.rows: list[dict[str, Any]] = []
 
-    def protocol(self) -> list[Step]:
-        """The protocol's trials in order: the pre-tests (practice and transfer scenario),
-        the practice trials, the post-tests, retention and transfer."""
-        config = self.config
-        practice = [
-            ("practice", "practice", session + 1, trial)
-            for session, trial in (divmod(k, config.trials) for k in range(config.practice_trials))
-        ]
-        post = [("post", "practice", config.sessions, trial) for trial in range(config.post_trials)]
-        return [
-            ("pre", "practice", 0, 0),
-            ("pre", "transfer", 0, 1),
-            *practice,
-            *post,
-            ("retention", "practice", config.sessions + 1, 0),
-            ("transfer", "transfer", config.sessions + 1, 0),
-        ]
+    def protocol_steps(self) -> list[Step]:
+        """The group's trials in order."""
+        return [(k, t) for k, block in enumerate(self.group.blocks) for t in range(block.trials)]
+
+    def policy(self, block: Block) -> GuidancePolicy | None:
+        """The policy guiding ``block`` (None: unguided)."""
+        if block.guidance == "none":
+            return None
+        if self._guidance is not None and not block.test:
+            return self._guidance
+        if block.guidance not in self._policies:
+            self._policies[block.guidance] = policy_factory(block.guidance)(self.protocol.guidance)
+        return self._policies[block.guidance]
+
+    @property
+    def practiced(self) -> int:
+        """Practice (non-test) trials done so far."""
+        return sum(not row["test"] for row in self.rows)
 
     def begin(self, step: Step) -> None:
-        """What comes before the trial ``step`` (the next of :meth:`protocol`): the learner
-        rests a day before each practice session after the first and ``retention_days``
-        before retention, and the policy is told which practice trial comes and the last
-        one's figures."""
-        phase, _, day, trial = step
-        if phase == "practice":
-            if trial == 0 and day > 1:
-                self.learner.rest(1.0)
-            last = next((r for r in reversed(self.rows) if r["phase"] == "practice"), None)
-            self.policy.begin_trial(
-                PracticeTrial(self.practiced, self.config.practice_trials, last)
+        """What comes before the trial ``step`` (the next of :meth:`protocol_steps`): the rest
+        before its block, and a practice trial's policy is told which practice trial comes
+        and the last one's figures."""
+        block_index, trial = step
+        block = self.group.blocks[block_index]
+        if trial == 0 and block.rest_days > 0:
+            self.learner.rest(block.rest_days)
+            self.day += block.rest_days
+        policy = self.policy(block)
+        if policy is not None and not block.test:
+            last = next((r for r in reversed(self.rows) if not r["test"]), None)
+            trial_info = PracticeTrial(
+                self.practiced, self.group.practice_trials, last, self.learner.a_fast
             )
-        elif phase == "retention":
-            self.learner.rest(self.config.retention_days)
-
-    def steps(self) -> Iterator[Step]:
-        """The protocol's trials in order, each begun (:meth:`begin`) as it is asked for: run
-        each (:meth:`trial`) before asking for the next."""
-        for step in self.protocol():
-            self.begin(step)
-            yield step
+            policy.begin_trial(trial_info)
 
     def prepare(self, step: Step) -> tuple[SessionConfig, GuidancePolicy | None, dict[str, Any]]:
-        """The first half of the trial ``step``: its session config (guided only in practice;
-        the scenario's ``[hand]`` overrides on top of the learner's hand), its policy (None:
+        """The first part of the trial ``step`` (after :meth:`begin`): its session config (the
+        scenario's ``[hand]`` overrides on top of the learner's hand), its policy (None:
         unguided) and the row so far, which :meth:`record` completes."""
-        phase, role, day, trial = step
-        guided = phase == "practice"
-        task = self.tasks[role]
+        block_index, trial = step
+        block = self.group.blocks[block_index]
+        task = self.tasks[self.protocol.scenario_of(block)]
+        policy = self.policy(block)
         head = {
-            "policy": self.policy_name,
+            "group": self.group.name,
             "learner": self.index,
             "step": len(self.rows),
-            "session": day,
+            "day": self.day,
+            "block": block.name,
             "trial": trial,
-            "phase": phase,
+            "test": block.test,
             "scenario": task.name,
-            "guided": guided,
-            "gain": self.policy.gain if guided else 0.0,
-            "state": self.learner.state(),
+            "policy": block.guidance,
+            "guided": policy is not None,
+            "gain": policy.gain if policy is not None else 0.0,
+            "state": self.learner.state(task),
         }
-        session_config = SessionConfig(
+        config = SessionConfig(
             scenario=task,
-            hand_name=self.config.hand,
+            hand_name=self.protocol.hand(self.group),
             hand=task.hand(self.learner.profile()),
-            guidance=self.policy_name if guided else "none",
-            guidance_config=self.config.guidance,
+            guidance=block.guidance,
+            guidance_config=self.protocol.guidance,
             seed=self.learner.next_seed(),
-            duration_s=self.config.trial_s,
+            duration_s=self.protocol.trial_s_of(block),
         )
-        return session_config, self.policy if guided else None, head
+        return config, policy, head
 
     def record(self, session: Session, outcome: Ended, head: dict[str, Any]) -> dict[str, Any]:
-        """The second half of a trial: the learner learns from what ``session`` ended with
+        """The last part of a trial: the learner takes what ``session`` ended with
         (``outcome``: its trace, or the error that stopped it); its row, kept in ``rows``."""
-        diverged = isinstance(outcome, SimulationDiverged)
         trace = ended_trace(outcome)
-        figures = measure(trace, self.config.guidance.weights)
-        experienced = self.learner.learn(trace, session.trainee.apparent_mass)
+        figures = measure(trace, self.protocol.guidance.weights)
+        experienced = self.learner.learn(session, trace)
         head = dict(head)
         state = head.pop("state")
         row = {
             **head,
-            "status": "diverged" if diverged else "done",
+            "status": "diverged" if isinstance(outcome, SimulationDiverged) else "done",
             **{key: figures[key] for key in MEASURES},
             "along_track_mm": along_track_mm(trace),
+            "lateral_mm": lateral_mm(trace),
+            "channel_curl_ns_m": channel_curl_ns_m(trace),
             **state,
             **experienced,
         }
         self.rows.append(row)
         return row
 
+    def session(self, step: Step) -> tuple[Session, dict[str, Any]]:
+        """The session of the trial ``step`` (begun) and its row so far."""
+        self.begin(step)
+        config, policy, head = self.prepare(step)
+        return Session(config, policy=policy, learner=self.learner), head
+
     def trial(self, step: Step) -> dict[str, Any]:
         """Run the trial ``step`` alone; the learner learns from it. Returns its row."""
-        config, policy, head = self.prepare(step)
-        session = Session(config, policy=policy)
-        return self.record(session, run_to_end(session), head)
-
-    @property
-    def practiced(self) -> int:
-        """Practice trials done so far."""
-        return sum(row["phase"] == "practice" for row in self.rows)
+        session, head = self.session(step)
+        try:
+            outcome: Ended = session.run()
+        except SimulationDiverged as exc:
+            outcome = exc
+        return self.record(session, outcome, head)
 
     def run(self) -> list[dict[str, Any]]:
         """The whole course, trial by trial."""
-        for step in self.steps():
+        for step in self.protocol_steps():
             self.trial(step)
         return self.rows
 
 
-def run_courses(config: CourseConfig, policy: str, learners: Sequence[int]) -> list[dict[str, Any]]:
-    """The courses of ``learners`` (indices) under ``policy``, in lock-step: each step of the
+def run_courses(protocol: Protocol, group: str, learners: Sequence[int]) -> list[dict[str, Any]]:
+    """The courses of ``learners`` (indices) of ``group``, in lock-step: each trial of the
     protocol is one batch of their trials (``skillsim.batch``: each trial as it is alone);
     the rows learner by learner, each in step order."""
-    courses = [LearnerCourse(config, policy, k) for k in learners]
-    for steps in zip(*(course.steps() for course in courses), strict=True):
-        prepared = [course.prepare(step) for course, step in zip(courses, steps, strict=True)]
-        batch = BatchSession([c for c, _, _ in prepared], [p for _, p, _ in prepared])
+    courses = [LearnerCourse(protocol, protocol.group(group), k) for k in learners]
+    for step in courses[0].protocol_steps():
+        for course in courses:
+            course.begin(step)
+        prepared = [course.prepare(step) for course in courses]
+        batch = BatchSession(
+            [c for c, _, _ in prepared],
+            [p for _, p, _ in prepared],
+            [course.learner for course in courses],
+        )
         outcomes = batch.run()
         for course, session, outcome, (_, _, head) in zip(
             courses, batch.sessions, outcomes, prepared, strict=True
@@ -293,36 +410,40 @@ def run_courses(config: CourseConfig, policy: str, learners: Sequence[int]) -> l
     return [row for course in courses for row in course.rows]
 
 
-def _course_job(job: tuple[CourseConfig, str, tuple[int, ...]]) -> list[dict[str, Any]]:
+#: one job of a course: the protocol, a group's name and its learners in the job
+Job = tuple[Protocol, str, tuple[int, ...]]
+
+
+def _course_job(job: Job) -> list[dict[str, Any]]:
     return run_courses(*job)
 
 
-def plan(config: CourseConfig) -> list[tuple[CourseConfig, str, tuple[int, ...]]]:
-    """The jobs of a course, policy-major: for each policy, its learners in groups of
-    ``config.batch`` run in lock-step."""
-    learners = range(config.learners)
+def plan(protocol: Protocol) -> list[Job]:
+    """The jobs of a course, group-major: for each group, its learners in groups of
+    ``protocol.batch`` run in lock-step."""
+    learners = range(protocol.population.learners)
+    size = protocol.batch
     return [
-        (config, p, tuple(learners[k : k + config.batch]))
-        for p in config.policies
-        for k in range(0, config.learners, config.batch)
+        (protocol, g.name, tuple(learners[k : k + size]))
+        for g in protocol.groups
+        for k in range(0, len(learners), size)
     ]
 
 
 def run(
-    config: CourseConfig,
+    protocol: Protocol,
     backend: Backend | None = None,
     progress: Callable[[int, int], None] | None = None,
     journal: Journal | None = None,
 ) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
-    """Every learner's course under every policy on ``backend`` (default: 2 local
-    processes), once the files they read are checked (:func:`check_inputs`): the rows of all
-    trials in job order, and the groups of courses whose job
-    failed twice (policy, learners, error). ``progress(done, total)`` counts courses. With a
-    ``journal``, jobs it has are not run again and each finished one is recorded. An
-    interrupt raises :class:`SweepInterrupted` whose ``results`` are the rows of the courses
-    that finished and the groups that failed."""
-    check_inputs(config.guidance)
-    jobs = plan(config)
+    """Every learner's course in every group on ``backend`` (default: 2 local processes),
+    once the files they read are checked (:func:`check_inputs`): the rows of all trials in
+    job order, and the jobs that failed twice (group, learners, error).
+    ``progress(done, total)`` counts courses. With a ``journal``, jobs it has are not run
+    again and each finished one is recorded. An interrupt raises :class:`SweepInterrupted`
+    whose ``results`` are the rows of the courses that finished and the failed jobs."""
+    check_inputs(protocol.guidance)
+    jobs = plan(protocol)
     sizes = [len(learners) for _, _, learners in jobs]
     try:
         courses = run_jobs(_course_job, jobs, backend, progress, sizes, journal)
@@ -333,20 +454,20 @@ def run(
 
 
 def _rows_and_failures(
-    jobs: list[tuple[CourseConfig, str, tuple[int, ...]]], outputs: list
+    jobs: list[Job], outputs: list
 ) -> tuple[list[dict[str, Any]], list[dict[str, Any]]]:
-    """The rows of the jobs that finished, in job order, and the groups whose job failed."""
+    """The rows of the jobs that finished, in job order, and the jobs that failed."""
     rows = [row for out in outputs if isinstance(out, list) for row in out]
     failed = [
-        {"policy": policy, "learners": list(learners), "error": out.error}
-        for (_, policy, learners), out in zip(jobs, outputs, strict=True)
+        {"group": group, "learners": list(learners), "error": out.error}
+        for (_, group, learners), out in zip(jobs, outputs, strict=True)
         if isinstance(out, JobFailed)
     ]
     return rows, failed
 
 
 def sweep(
-    config: CourseConfig,
+    protocol: Protocol,
     out: Path | None,
     record: Path | None = None,
     backend: Backend | None = None,
@@ -358,56 +479,64 @@ def sweep(
     journal in ``out``. Returns the rows, their :func:`summarize` and the files written. An
     interrupted course writes the finished learners' rows into ``out`` (marked incomplete)
     and their recordings into ``record``, and raises a ``KeyboardInterrupt`` that says so."""
-    with jobs_mod.journal_for(out, jobs_mod.identity("course", config), resume) as journal:
+    with jobs_mod.journal_for(out, jobs_mod.identity("course", protocol), resume) as journal:
         try:
-            rows, failed = run(config, backend, progress, journal)
+            rows, failed = run(protocol, backend, progress, journal)
         except SweepInterrupted as exc:
             partial, failed = exc.results
-            done = len({(r["policy"], r["learner"]) for r in partial})
-            head = f"{done} of {len(config.policies) * config.learners} courses finished"
+            done = len({(r["group"], r["learner"]) for r in partial})
+            total = len(protocol.groups) * protocol.population.learners
+            head = f"{done} of {total} courses finished"
             writes = []
             if partial and out is not None:
-                keeps = f"{out / 'trials.csv'} keeps them"
-                kept = summarize(partial, config, failed)
+                kept = summarize(partial, protocol, failed)
                 writes.append(
-                    (out, lambda f: write(partial, config, f, complete=False, summary=kept), keeps)
+                    (
+                        out,
+                        lambda f: write(partial, protocol, f, complete=False, summary=kept),
+                        f"{out / 'trials.csv'} keeps them",
+                    )
                 )
             if partial and record is not None:
                 has = f"{record} has their recordings"
-                writes.append((record, lambda f: write_recordings(partial, config, f), has))
+                writes.append((record, lambda f: write_recordings(partial, protocol, f), has))
             jobs_mod.keep_interrupted(exc, head, writes, journal)
-        summary = summarize(rows, config, failed)
+        summary = summarize(rows, protocol, failed)
         written = []
         if record is not None:
             written += jobs_mod.publish(
-                record, lambda folder: write_recordings(rows, config, folder), None
+                record, lambda folder: write_recordings(rows, protocol, folder), None
             )
         if out is not None:
             written += jobs_mod.publish(
-                out, lambda folder: write(rows, config, folder, summary=summary), journal
+                out, lambda folder: write(rows, protocol, folder, summary=summary), journal
             )
     return rows, summary, written
 
 
-def _mean_std(values: list[float]) -> list[float | None]:
-    """[mean, std (ddof 1)] of the finite ``values``; None where there are too few."""
-    finite = np.array([v for v in values if v is not None and math.isfinite(v)], dtype=float)
-    mean = float(finite.mean()) if finite.size else None
-    std = float(finite.std(ddof=1)) if finite.size > 1 else None
-    return [mean, std]
+# --- the summary --------------------------------------------------------------------------
 
 
-def _test_rows(rows: list[dict[str, Any]]) -> dict[str, list[dict]]:
-    """Per test name, one row per learner, in learner order: the pre-tests are trials 0
-    (practice scenario) and 1 (transfer scenario)."""
-    pick = {
-        "pre": lambda r: r["phase"] == "pre" and r["trial"] == 0,
-        "pre_transfer": lambda r: r["phase"] == "pre" and r["trial"] == 1,
-        "post": lambda r: r["phase"] == "post" and r["trial"] == 0,
-        "retention": lambda r: r["phase"] == "retention",
-        "transfer": lambda r: r["phase"] == "transfer",
-    }
-    return {name: [r for r in rows if test(r)] for name, test in pick.items()}
+def block_values(
+    rows: list[dict[str, Any]], group: str, block: str, key: str
+) -> dict[int, float | None]:
+    """Learner -> the mean of ``key`` over its trials of ``block`` in ``group`` (None if it
+    has no finite value there)."""
+    values: dict[int, list[float]] = {}
+    for r in rows:
+        if r["group"] == group and r["block"] == block:
+            value = r[key]
+            values.setdefault(r["learner"], [])
+            if value is not None and math.isfinite(value):
+                values[r["learner"]].append(value)
+    return {k: (float(np.mean(v)) if v else None) for k, v in values.items()}
+
+
+def _per_learner(first: dict[int, float | None], second: dict[int, float | None]) -> list:
+    """first - second per learner that has both."""
+    return [
+        first[k] - second[k] for k in first if first[k] is not None and second.get(k) is not None
+    ]
 
 
 def _correlation(x: list, y: list) -> float | None:
@@ -424,59 +553,68 @@ def _correlation(x: list, y: list) -> float | None:
     return float(np.corrcoef(pairs[:, 0], pairs[:, 1])[0, 1])
 
 
-def _difference(first: list[dict], second: list[dict], key: str) -> list[float | None]:
-    """[mean, std] over the learners in both of ``first[key] - second[key]`` (rows paired by
-    learner)."""
-    other = {r["learner"]: r[key] for r in second}
-    pairs = [(r[key], other.get(r["learner"])) for r in first]
-    return _mean_std([a - b for a, b in pairs if a is not None and b is not None])
+#: derived per-learner measures, when the group has the blocks they need: name ->
+#: (first block, second block, key): first - second
+DERIVED = {
+    "learning_gain_mm": ("pre", "retention", "tracking_rmse_mm"),
+    "transfer_gain_mm": ("pre_transfer", "transfer", "tracking_rmse_mm"),
+    "after_effect_along_mm": ("post", "pre", "along_track_mm"),
+}
 
 
-def _policy_summary(
-    rows: list[dict[str, Any]], tests: dict[str, list[dict]], config: CourseConfig
-) -> dict[str, Any]:
-    """The summary of one policy's rows and their ``tests`` (see :func:`summarize`)."""
-    practice = [r for r in rows if r["phase"] == "practice"]
-    entry: dict[str, Any] = {"learners": len(tests["pre"])}
-    for name, test in {**tests, "practice": practice}.items():
-        entry[name] = {
-            m: _mean_std([r[m] for r in test]) for m in ("tracking_rmse_mm", "expert_prob")
+def _group_summary(rows: list[dict[str, Any]], group: Group) -> dict[str, Any]:
+    """One group's summary: every block's tracking RMSE, P(expert) and along-track error
+    (per learner the block's mean; described with 95 % CIs), the learning curve, and the
+    derived gains."""
+    mine = [r for r in rows if r["group"] == group.name]
+    entry: dict[str, Any] = {"learners": len({r["learner"] for r in mine}), "blocks": {}}
+    for block in group.blocks:
+        entry["blocks"][block.name] = {
+            "test": block.test,
+            "policy": block.guidance,
+            **{
+                key: stats.describe(list(block_values(mine, group.name, block.name, key).values()))
+                for key in ("tracking_rmse_mm", "expert_prob", "along_track_mm")
+            },
         }
-    entry["practice_curve_mm"] = [
-        _mean_std([r["tracking_rmse_mm"] for r in practice if r["step"] == step])
-        for step in sorted({r["step"] for r in practice})
+    steps = sorted({r["step"] for r in mine})
+    entry["curve_mm"] = [
+        stats.describe([r["tracking_rmse_mm"] for r in mine if r["step"] == s]) for s in steps
     ]
-    entry["learning_gain_mm"] = _difference(tests["pre"], tests["retention"], "tracking_rmse_mm")
-    entry["transfer_gain_mm"] = _difference(
-        tests["pre_transfer"], tests["transfer"], "tracking_rmse_mm"
-    )
-    entry["pre_along_track_mm"] = _mean_std([r["along_track_mm"] for r in tests["pre"]])
-    entry["post_along_track_mm"] = [
-        _mean_std([r["along_track_mm"] for r in rows if r["phase"] == "post" and r["trial"] == k])
-        for k in range(config.post_trials)
-    ]
-    entry["after_effect_along_mm"] = _difference(tests["post"], tests["pre"], "along_track_mm")
+    names = {b.name for b in group.blocks}
+    for name, (first, second, key) in DERIVED.items():
+        if first in names and second in names:
+            a = block_values(mine, group.name, first, key)
+            b = block_values(mine, group.name, second, key)
+            entry[name] = stats.describe(_per_learner(a, b))
     return entry
 
 
 def summarize(
-    rows: list[dict[str, Any]], config: CourseConfig, failed: Sequence[dict[str, Any]] = ()
+    rows: list[dict[str, Any]], protocol: Protocol, failed: Sequence[dict[str, Any]] = ()
 ) -> dict[str, Any]:
-    """Per policy: mean ± std over learners of the tests' tracking RMSE and P(expert) and of
-    the guided practice trials; the practice curve; the learning gain pre - retention; the
-    transfer gain (transfer pre-test - transfer test); the along-track error of the pre- and
-    post-tests and the after-effect (first post-test - pre-test, along the track: positive
-    when the learner leads more than before); the retention paired against ``none`` when it
-    was run. And how well SkillNet's P(expert) follows the learner's true state; and the
-    ``failed`` groups of courses (:func:`run`), which none of it counts."""
-    by_policy = {p: [r for r in rows if r["policy"] == p] for p in config.policies}
-    tests = {p: _test_rows(mine) for p, mine in by_policy.items()}
-    policies = {p: _policy_summary(mine, tests[p], config) for p, mine in by_policy.items()}
-    if "none" in policies:
-        baseline = tests["none"]["retention"]
-        for policy, entry in policies.items():
-            retention = tests[policy]["retention"]
-            entry["retention_vs_none_mm"] = _difference(retention, baseline, "tracking_rmse_mm")
+    """Per group (:func:`_group_summary`); the protocol's contrasts (``skillsim.stats``,
+    paired when the population is); how well SkillNet's P(expert) follows the learner's true
+    state over the unguided trials; and the ``failed`` jobs (:func:`run`), which none of it
+    counts."""
+    groups = {g.name: _group_summary(rows, g) for g in protocol.groups}
+    paired = protocol.population.paired
+    contrasts = []
+    for contrast in protocol.contrasts:
+        first, second = (
+            block_values(rows, name, contrast.block, contrast.measure) for name in contrast.groups
+        )
+        if paired:
+            learners = sorted(set(first) & set(second))
+            a, b = [first[k] for k in learners], [second[k] for k in learners]
+        else:
+            a, b = list(first.values()), list(second.values())
+        contrasts.append(
+            {
+                **to_dict(contrast),
+                "result": stats.contrast(a, b, contrast.smallest_effect, paired=paired),
+            }
+        )
     unguided = [r for r in rows if not r["guided"]]
     variability = [math.hypot(r["wander_amp_mm"], r["jerk_amp_mm"]) for r in unguided]
     skillnet = {
@@ -488,14 +626,18 @@ def summarize(
             [r["expert_prob"] for r in unguided], variability
         ),
     }
-    return {"policies": policies, "skillnet": skillnet, "failed": list(failed)}
+    return {"groups": groups, "contrasts": contrasts, "skillnet": skillnet, "failed": list(failed)}
 
 
-def _cell(pair: list[float | None], digits: int = 3) -> str:
-    mean, std = pair
-    if mean is None:
+def _cell(summary: dict[str, Any] | None, digits: int = 3) -> str:
+    """mean ± std [95 % CI] of a :func:`stats.describe`."""
+    if not summary or summary["mean"] is None:
         return "n/a"
-    return f"{mean:.{digits}f}" + ("" if std is None else f" ± {std:.{digits}f}")
+    text = f"{summary['mean']:.{digits}f}"
+    if summary["std"] is not None:
+        low, high = summary["ci"]
+        text += f" ± {summary['std']:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]"
+    return text
 
 
 def _table(header: list[str], rows: list[list[str]]) -> list[str]:
@@ -503,106 +645,112 @@ def _table(header: list[str], rows: list[list[str]]) -> list[str]:
     return lines + ["| " + " | ".join(row) + " |" for row in rows]
 
 
-def markdown(summary: dict[str, Any], config: CourseConfig, complete: bool = True) -> str:
-    """The summary as markdown: tracking RMSE of the tests and the gains, the along-track
-    error (after-effect and washout), P(expert), and SkillNet's correlations."""
-    policies = summary["policies"]
-    tests = ("pre", "practice", "post", "retention", "pre_transfer", "transfer")
-    gains = ("retention_vs_none_mm", "learning_gain_mm", "transfer_gain_mm")
-    tracking = [
-        [name]
-        + [_cell(e[t]["tracking_rmse_mm"]) for t in tests]
-        + [_cell(e.get(g, [None, None])) for g in gains]
-        for name, e in policies.items()
+def markdown(summary: dict[str, Any], protocol: Protocol, complete: bool = True) -> str:
+    """The summary as markdown: each group's blocks (tracking RMSE, along-track error,
+    P(expert)), its gains, the contrasts and SkillNet's correlations."""
+    population = protocol.population
+    design = "the same learners in every group" if population.paired else "its own learners"
+    lines = [
+        f"# skillsim course · {protocol.name}",
+        "",
+        f"{protocol.source}. {population.learners} learners per group ({design}) from "
+        f"{population.hand}, seed {population.seed}; trials of {protocol.trial_s:g} s on "
+        f"{protocol.scenario} unless a block says otherwise.",
+        "",
     ]
-    along = [
-        [
-            name,
-            _cell(e["pre_along_track_mm"]),
-            *map(_cell, e["post_along_track_mm"]),
-            _cell(e["after_effect_along_mm"]),
+    if not complete:
+        lines += ["**Incomplete**: interrupted; only the learners who finished are counted.", ""]
+    for failure in summary["failed"]:
+        learners = ", ".join(map(str, failure["learners"]))
+        lines += [
+            f"**Failed**: the courses of {failure['group']} learners {learners} failed twice "
+            f"and are not counted: {failure['error']}",
+            "",
         ]
-        for name, e in policies.items()
+    lines += [
+        "Per block, each learner's mean over its trials; mean ± std over learners [95 % CI].",
+        "",
     ]
-    expert = [[name, *(_cell(e[t]["expert_prob"]) for t in tests)] for name, e in policies.items()]
+    for group in protocol.groups:
+        entry = summary["groups"].get(group.name)
+        if entry is None:
+            continue
+        table = [
+            [
+                name,
+                "test" if block["test"] else f"practice: {block['policy']}",
+                _cell(block["tracking_rmse_mm"]),
+                _cell(block["along_track_mm"]),
+                _cell(block["expert_prob"]),
+            ]
+            for name, block in entry["blocks"].items()
+        ]
+        lines += [f"## {group.name} ({entry['learners']} learners)", ""]
+        lines += _table(
+            ["block", "kind", "tracking RMSE (mm)", "along-track (mm)", "P(expert)"], table
+        )
+        derived = [f"{name}: {_cell(entry[name])}" for name in DERIVED if name in entry]
+        lines += ["", *(f"- {d}" for d in derived), ""]
+    if summary["contrasts"]:
+        lines += ["## Contrasts, declared in the protocol", ""]
+        for c in summary["contrasts"]:
+            first, second = c["groups"]
+            lines.append(
+                f"- {c['measure']} in {c['block']}, {first} - {second}: "
+                f"{stats.sentence(c['result'])}"
+            )
+        lines.append("")
     net = summary["skillnet"]
 
     def r(value: float | None) -> str:
         return "n/a" if value is None else f"{value:+.2f}"
 
-    post = [f"post {k + 1}" for k in range(config.post_trials)]
-    names = ["pre", "practice (guided)", "post", "retention", "transfer pre", "transfer"]
-    incomplete = "**Incomplete**: interrupted; only the learners who finished are counted."
-    failed = [
-        f"**Failed**: the courses of {f['policy']} learners "
-        f"{', '.join(map(str, f['learners']))} failed twice and are not counted: {f['error']}"
-        for f in summary["failed"]
-    ]
-    lines = [
-        f"# skillsim course · {config.hand} · {config.learners} learners · {config.sessions} x "
-        f"{config.trials} practice trials of {config.trial_s:g} s on {config.scenario} · "
-        f"transfer {config.transfer_scenario} · seed {config.seed}",
-        "",
-        *([incomplete, ""] if not complete else []),
-        *(line for entry in failed for line in (entry, "")),
-        "Tracking RMSE (mm), mean ± std over learners; every test is unguided.",
-        "",
-        *_table(
-            ["policy", *names, "retention - none", "pre - retention", "transfer gain"], tracking
-        ),
-        "",
-        "Mean error along the target's direction (mm; negative: lagging), and the after-effect "
-        "(first post-test - pre-test).",
-        "",
-        *_table(["policy", "pre", *post, "after-effect"], along),
-        "",
-        "SkillNet P(expert), mean ± std over learners.",
-        "",
-        *_table(["policy", *names], expert),
-        "",
+    lines.append(
         f"SkillNet as a learning curve, over the {net['trials']} unguided trials: Pearson r of "
         f"P(expert) with tracking RMSE {r(net['r_expert_prob_tracking_rmse'])}, with the "
-        f"learner's variability amplitude {r(net['r_expert_prob_variability'])}.",
-    ]
+        f"learner's variability amplitude {r(net['r_expert_prob_variability'])}."
+    )
     return "\n".join(lines) + "\n"
 
 
 def write(
     rows: list[dict[str, Any]],
-    config: CourseConfig,
+    protocol: Protocol,
     out: Path,
     complete: bool = True,
     summary: dict[str, Any] | None = None,
 ) -> list[Path]:
     """``trials.csv``, ``summary.json``, ``summary.md``, ``learning_curves.png`` and
-    ``retention.png`` in the folder ``out``; ``summary`` is :func:`summarize` of ``rows``
+    ``tests.png`` in the folder ``out``; ``summary`` is :func:`summarize` of ``rows``
     (computed here if not given)."""
     out.mkdir(parents=True, exist_ok=True)
     with writing(out / "trials.csv") as path, path.open("w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=COLUMNS)
         writer.writeheader()
         writer.writerows(rows)
-    summary = summary if summary is not None else summarize(rows, config)
-    resolved = {"config": to_dict(config), "complete": complete, **summary}
+    summary = summary if summary is not None else summarize(rows, protocol)
+    resolved = {"protocol": to_dict(protocol), "complete": complete, **summary}
     write_json(out / "summary.json", resolved)
     with writing(out / "summary.md") as path:
-        path.write_text(markdown(summary, config, complete))
-    plots.learning_curves(rows, config.policies, LABELS, out / "learning_curves.png")
-    plots.retention_bars(summary["policies"], out / "retention.png")
-    names = ("trials.csv", "summary.json", "summary.md", "learning_curves.png", "retention.png")
+        path.write_text(markdown(summary, protocol, complete))
+    groups = [g.name for g in protocol.groups]
+    plots.learning_curves(rows, groups, LABELS, out / "learning_curves.png", protocol.name)
+    plots.test_bars(summary["groups"], out / "tests.png", protocol.name)
+    names = ("trials.csv", "summary.json", "summary.md", "learning_curves.png", "tests.png")
     return [out / name for name in names]
 
 
-def write_recordings(rows: list[dict[str, Any]], config: CourseConfig, out: Path) -> list[Path]:
-    """One Rerun recording per learner in the folder ``out``, ``learner-K.rrd``: its learning
-    curves and state under every policy on the timeline ``trial``."""
+def write_recordings(rows: list[dict[str, Any]], protocol: Protocol, out: Path) -> list[Path]:
+    """One Rerun recording per group and learner in the folder ``out``, ``GROUP-K.rrd``: its
+    learning curves and state on the timeline ``trial``."""
     from skillsim import viz  # rerun is imported only when recordings are asked for
 
     out.mkdir(parents=True, exist_ok=True)
     paths = []
-    for learner in sorted({row["learner"] for row in rows}):
-        path = out / f"learner-{learner}.rrd"
-        mine = [row for row in rows if row["learner"] == learner]
-        viz.record_course(mine, path, {"learner": learner, "course": to_dict(config)})
+    for group, learner in dict.fromkeys((row["group"], row["learner"]) for row in rows):
+        path = out / f"{group}-{learner}.rrd"
+        mine = [row for row in rows if row["group"] == group and row["learner"] == learner]
+        context = {"group": group, "learner": learner, "protocol": to_dict(protocol)}
+        viz.record_course(mine, path, context)
         paths.append(path)
     return paths

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from skillsim import stats
 from skillsim.outputs import writing
 
 DPI = 110
@@ -198,62 +199,135 @@ def trajectory_figure(trajectory: dict[str, Any], path: Path) -> Path:
 
 # --- skillsim course -------------------------------------------------------------------------
 
-#: how each phase of a course is drawn in the learning curves
-PHASE_MARKERS = {"pre": "s", "practice": "o", "post": "D", "retention": "^", "transfer": "v"}
-
 
 def learning_curves(
-    rows: list[dict[str, Any]], policies: tuple[str, ...], labels: dict[str, str], path: Path
+    rows: list[dict[str, Any]],
+    groups: list[str],
+    labels: dict[str, str],
+    path: Path,
+    title: str,
 ) -> Path:
-    """Tracking RMSE and SkillNet's P(expert) over a course's trials, mean ± std over learners,
-    one colour per policy; each test phase has its marker (unguided), practice is guided."""
+    """Tracking RMSE and SkillNet's P(expert) over a course's trials, mean ± std over learners
+    (the shaded band), one panel row per measure and one colour per group, the groups'
+    curves slightly apart so that none hides another; test trials (unguided) are filled
+    markers, practice trials open ones."""
     plt = pyplot()
     colours = plt.get_cmap("tab10")
-    fig, axes = plt.subplots(2, 1, figsize=(9.5, 6.4), sharex=True)
-    for ax, measure in zip(axes, ("tracking_rmse_mm", "expert_prob"), strict=True):
-        for j, policy in enumerate(policies):
-            mine = [r for r in rows if r["policy"] == policy and r[measure] is not None]
+    fig, axes = plt.subplots(2, 1, figsize=(10.0, 6.8), sharex=True)
+    for ax, key in zip(axes, ("tracking_rmse_mm", "expert_prob"), strict=True):
+        for j, group in enumerate(groups):
+            mine = [r for r in rows if r["group"] == group and r[key] is not None]
             steps = sorted({r["step"] for r in mine})
-            values = [[r[measure] for r in mine if r["step"] == s] for s in steps]
+            if not steps:
+                continue
+            values = [[r[key] for r in mine if r["step"] == s] for s in steps]
             mean = np.array([np.mean(v) for v in values])
             std = np.array([np.std(v, ddof=1) if len(v) > 1 else 0.0 for v in values])
+            x = np.array(steps) + 0.08 * (j - (len(groups) - 1) / 2)
             colour = colours(j % 10)
-            ax.plot(steps, mean, color=colour, lw=1.2, label=policy)
-            ax.fill_between(steps, mean - std, mean + std, color=colour, alpha=0.15, lw=0)
-            phases = {r["step"]: r["phase"] for r in mine}
-            for phase, marker in PHASE_MARKERS.items():
-                at = [k for k, s in enumerate(steps) if phases[s] == phase]
-                ax.plot(np.array(steps)[at], mean[at], marker, color=colour, ms=4, ls="none")
-        ax.set_ylabel(labels[measure])
+            ax.plot(x, mean, color=colour, lw=1.2, label=group)
+            ax.fill_between(x, mean - std, mean + std, color=colour, alpha=0.12, lw=0)
+            tests = np.array([any(r["test"] for r in mine if r["step"] == s) for s in steps])
+            ax.plot(x[tests], mean[tests], "o", color=colour, ms=4, ls="none")
+            ax.plot(x[~tests], mean[~tests], "o", mfc="none", color=colour, ms=3, ls="none")
+        ax.set_ylabel(labels[key])
     axes[0].set_yscale("log")  # a field's guided error dwarfs the tests'
-    plain = plt.matplotlib.ticker.FormatStrFormatter("%g")
-    axes[0].yaxis.set_major_formatter(plain)
-    axes[0].yaxis.set_minor_formatter(plain)
-    axes[1].set_xlabel("trial of the course (pre, practice, post, retention, transfer)")
-    for phase, marker in PHASE_MARKERS.items():
-        axes[0].plot([], [], marker, color="grey", ls="none", label=phase)
+    ticker = plt.matplotlib.ticker
+    axes[0].yaxis.set_major_locator(ticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+    axes[0].yaxis.set_major_formatter(ticker.FormatStrFormatter("%g"))
+    axes[0].yaxis.set_minor_formatter(ticker.NullFormatter())
+    axes[1].set_xlabel("trial of the course (filled: test trials, unguided; open: practice)")
+    fig.suptitle(f"{title}: learning curves, mean ± std over learners", fontsize=10)
     fig.legend(*axes[0].get_legend_handles_labels(), loc="center right", fontsize=8, frameon=False)
-    return _save(fig, path, rect=(0, 0, 0.86, 1))  # the legend right of the panels
+    return _save(fig, path, rect=(0, 0, 0.85, 0.96))
 
 
-def retention_bars(policies: dict[str, dict[str, Any]], path: Path) -> Path:
-    """Tracking RMSE of the tests (pre, post, retention, transfer pre-test, transfer) per
-    policy, mean ± std over learners."""
+def test_bars(groups: dict[str, dict[str, Any]], path: Path, title: str) -> Path:
+    """Tracking RMSE of every test block per group, mean with its 95 % confidence interval
+    over learners; the axis starts near the smallest figure, so that the differences the
+    study rests on show."""
     plt = pyplot()
-    tests = ("pre", "post", "retention", "pre_transfer", "transfer")
-    colours = plt.get_cmap("viridis")
-    fig, ax = plt.subplots(figsize=(1.4 + 1.3 * len(policies), 3.6))
-    width = 0.8 / len(tests)
+    tests = list(
+        dict.fromkeys(
+            name for entry in groups.values() for name, b in entry["blocks"].items() if b["test"]
+        )
+    )
+    colours = plt.get_cmap("tab10")
+    fig, ax = plt.subplots(figsize=(1.6 + 1.4 * max(1, len(groups)), 3.8))
+    width = 0.8 / max(1, len(tests))
+    lows = []
     for j, test in enumerate(tests):
-        pairs = [policies[p][test]["tracking_rmse_mm"] for p in policies]
-        means = [np.nan if m is None else m for m, _ in pairs]
-        stds = [0.0 if s is None else s for _, s in pairs]
-        x = np.arange(len(policies)) + (j - (len(tests) - 1) / 2) * width
+        means, errors = [], [[], []]
+        for entry in groups.values():
+            described = entry["blocks"].get(test, {}).get("tracking_rmse_mm")
+            mean = described["mean"] if described else None
+            ci = described["ci"] if described else None
+            means.append(np.nan if mean is None else mean)
+            errors[0].append(0.0 if ci is None else mean - ci[0])
+            errors[1].append(0.0 if ci is None else ci[1] - mean)
+            if ci is not None:
+                lows.append(ci[0])
+        x = np.arange(len(groups)) + (j - (len(tests) - 1) / 2) * width
         label = test.replace("_", " ")
-        ax.bar(x, means, width, yerr=stds, capsize=2, color=colours(j / len(tests)), label=label)
-    ax.set_xticks(range(len(policies)), list(policies), rotation=15)
+        ax.bar(x, means, width, yerr=errors, capsize=2, color=colours(j % 10), label=label)
+    if lows:
+        ax.set_ylim(bottom=max(0.0, 0.9 * min(lows)))
+    ax.set_xticks(range(len(groups)), list(groups), rotation=15)
     ax.set_ylabel("tracking RMSE (mm), unguided")
+    ax.set_title(f"{title}: tests, mean and 95 % CI over learners", fontsize=9)
     ax.legend(
-        fontsize=8, ncol=len(tests), frameon=False, loc="upper center", bbox_to_anchor=(0.5, -0.18)
+        fontsize=8,
+        ncol=min(len(tests), 6),
+        frameon=False,
+        loc="upper center",
+        bbox_to_anchor=(0.5, -0.18),
     )
     return _save(fig, path)
+
+
+def validation_curve(
+    rows: list[dict[str, Any]],
+    blocks: list[str],
+    curves: list[tuple[str, str]],
+    path: Path,
+    title: str,
+) -> Path:
+    """A validation experiment's measures over its trials: one panel per (key, label) of
+    ``curves``, mean and 95 % confidence band over learners, one colour per group; the
+    blocks (``blocks``, in order) start at the dotted lines."""
+    plt = pyplot()
+    colours = plt.get_cmap("tab10")
+    groups = list(dict.fromkeys(r["group"] for r in rows))
+    fig, axes = plt.subplots(len(curves), 1, figsize=(9.0, 2.6 * len(curves) + 0.6), sharex=True)
+    axes = np.atleast_1d(axes)
+    for ax, (key, label) in zip(axes, curves, strict=True):
+        for j, group in enumerate(groups):
+            mine = [r for r in rows if r["group"] == group and r[key] is not None]
+            steps = sorted({r["step"] for r in mine})
+            cells = [stats.describe([r[key] for r in mine if r["step"] == s]) for s in steps]
+            mean = np.array([c["mean"] for c in cells], dtype=float)
+            low = np.array([c["ci"][0] if c["ci"] else c["mean"] for c in cells], dtype=float)
+            high = np.array([c["ci"][1] if c["ci"] else c["mean"] for c in cells], dtype=float)
+            colour = colours(j % 10)
+            ax.plot(steps, mean, "o-", color=colour, ms=2.5, lw=1.0, label=group)
+            ax.fill_between(steps, low, high, color=colour, alpha=0.15, lw=0)
+        ax.axhline(0.0, color="0.6", lw=0.6)
+        ax.set_ylabel(label, fontsize=8)
+    starts = {}
+    for r in rows:
+        starts.setdefault(r["block"], r["step"])
+    for name in blocks:
+        if name in starts:
+            for ax in axes:
+                ax.axvline(starts[name] - 0.5, color="0.5", lw=0.6, ls=":")
+            axes[0].annotate(
+                name,
+                (starts[name] - 0.4, 1.0),
+                xycoords=("data", "axes fraction"),
+                va="bottom",
+                fontsize=7,
+            )
+    axes[-1].set_xlabel("trial")
+    axes[0].legend(fontsize=7, frameon=False, loc="best")
+    fig.suptitle(f"{title}: mean and 95 % CI over learners", fontsize=10)
+    return _save(fig, path, rect=(0, 0, 1, 0.95))

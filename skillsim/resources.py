@@ -1,9 +1,9 @@
-"""Locate the data shipped with the package (the MJCF model and the scenario files), and
-digest it with the source.
+"""Locate the data shipped with the package (the MJCF model, the scenario and protocol
+files), and digest it with the source.
 
 In a wheel they live under ``skillsim/_data/`` (``pyproject.toml`` force-includes the
-top-level ``models/`` and ``scenarios/`` there); in a source checkout or an editable install
-they are the top-level folders themselves.
+top-level ``models/``, ``scenarios/`` and ``protocols/`` there); in a source checkout or an
+editable install they are the top-level folders themselves.
 """
 
 from __future__ import annotations
@@ -14,7 +14,8 @@ from pathlib import Path
 
 
 def data_dir(name: str) -> Path:
-    """Folder ``models`` or ``scenarios`` of the installed package or of the source tree."""
+    """Folder ``models``, ``scenarios`` or ``protocols`` of the installed package or of the
+    source tree."""
     packaged = Path(str(files("skillsim") / "_data" / name))
     if packaged.is_dir():
         return packaged
@@ -36,6 +37,11 @@ def scenarios_dir() -> Path:
     return data_dir("scenarios")
 
 
+def protocols_dir() -> Path:
+    """Folder of the shipped training protocols (``protocols/*.toml``)."""
+    return data_dir("protocols")
+
+
 def digest(paths: list[Path]) -> str:
     """SHA-256 (hex) of the contents of ``paths``, in order."""
     hasher = hashlib.sha256()
@@ -50,4 +56,5 @@ def source_digest() -> str:
     package = Path(__file__).resolve().parent
     paths = sorted(package.rglob("*.py")) + sorted((package / "weights").iterdir())
     paths += sorted(data_dir("models").iterdir()) + sorted(scenarios_dir().glob("*.toml"))
+    paths += sorted(protocols_dir().rglob("*.toml"))
     return digest([p for p in paths if p.is_file()])

@@ -18,16 +18,16 @@ Entity paths (SI units in the 3-D view; plots in mm and N, say so in their names
     plots/joint_angles_deg       q1, q2, q3
     config                       the resolved config (JSON)
 
-The timeline is ``sim_time``. A course's recording (:func:`record_course`, one per learner)
-has the timeline ``trial`` (the learner's trials in order) and, per policy P:
+The timeline is ``sim_time``. A course's recording (:func:`record_course`, one per group
+and learner) has the timeline ``trial`` (the learner's trials in order):
 
-    course/P/tracking_rmse_mm    the trial's tracking RMSE (unguided tests and guided practice)
-    course/P/expert_prob         SkillNet's P(expert) of the trial
-    course/P/model_damping_ns_m  the internal model's damping during the trial
-    course/P/variability_mm      the wander and submovement amplitudes
-    course/P/gain                the policy's gain (0 in the unguided tests)
-    course/P/phase               pre, practice, post, retention or transfer, and the scenario
-    config                       the resolved course config (JSON)
+    course/tracking_rmse_mm      the trial's tracking RMSE (unguided tests and guided practice)
+    course/expert_prob           SkillNet's P(expert) of the trial
+    course/model_damping_ns_m    the internal model's damping, and the curl field it expects
+    course/variability_mm        the wander and submovement amplitudes
+    course/gain                  the policy's gain (0 in the unguided tests)
+    course/block                 the block, its policy and the scenario
+    config                       the group, the learner and the resolved protocol (JSON)
 """
 
 from __future__ import annotations
@@ -159,26 +159,21 @@ def record_windows(
 
 
 def record_course(rows: list[dict[str, Any]], path: Path, config: dict[str, Any]) -> None:
-    """Write one learner's course (its rows of ``trials.csv``, every policy) as a Rerun
-    recording on the timeline ``trial``: the learning curves and the learner's state."""
+    """Write one learner's course (its rows of ``trials.csv``) as a Rerun recording on the
+    timeline ``trial``: the learning curves and the learner's state."""
     rec, stream = _recording("skillsim-course")
     rec.log("config", rr.TextDocument(json.dumps(config, indent=2)), static=True)
-    for policy in dict.fromkeys(row["policy"] for row in rows):
-        mine = [row for row in rows if row["policy"] == policy]
-        times = rr.TimeColumn("trial", sequence=[row["step"] for row in mine])
-
-        for name, keys in (
-            ("tracking_rmse_mm", ("tracking_rmse_mm",)),
-            ("expert_prob", ("expert_prob",)),
-            ("model_damping_ns_m", ("model_damping_ns_m",)),
-            ("variability_mm", ("wander_amp_mm", "jerk_amp_mm")),
-            ("gain", ("gain",)),
-        ):
-            _log_series(rec, f"course/{policy}/{name}", times, _column(mine, keys), list(keys))
-        phases = [f"{row['phase']} · {row['scenario']}" for row in mine]
-        rec.send_columns(
-            f"course/{policy}/phase", indexes=[times], columns=rr.TextLog.columns(text=phases)
-        )
+    times = rr.TimeColumn("trial", sequence=[row["step"] for row in rows])
+    for name, keys in (
+        ("tracking_rmse_mm", ("tracking_rmse_mm",)),
+        ("expert_prob", ("expert_prob",)),
+        ("model_damping_ns_m", ("model_damping_ns_m", "model_curl_ns_m")),
+        ("variability_mm", ("wander_amp_mm", "jerk_amp_mm")),
+        ("gain", ("gain",)),
+    ):
+        _log_series(rec, f"course/{name}", times, _column(rows, keys), list(keys))
+    blocks = [f"{row['block']} · {row['policy']} · {row['scenario']}" for row in rows]
+    rec.send_columns("course/block", indexes=[times], columns=rr.TextLog.columns(text=blocks))
     _save(rec, stream, path)
 
 

@@ -61,11 +61,11 @@ def test_compare_gives_the_same_rows_on_ray_as_on_the_local_pool(local_ray, tmp_
 
 
 def test_a_course_gives_the_same_trials_on_ray_as_on_the_local_pool(local_ray, tmp_path):
-    config = course.CourseConfig(
+    protocol = course.CourseConfig(
         policies=("none", "fixture"), learners=2, sessions=1, trials=1, batch=1
-    )
+    ).protocol()
     for name, backend in (("local", LOCAL), ("ray", RAY)):
-        course.sweep(config, tmp_path / name, backend=backend)
+        course.sweep(protocol, tmp_path / name, backend=backend)
     for file in ("trials.csv", "summary.json"):
         assert (tmp_path / "ray" / file).read_bytes() == (tmp_path / "local" / file).read_bytes()
 

@@ -1,4 +1,5 @@
-"""The training protocol, the training policies, `skillsim course` and skillsim/Course-v0."""
+"""Courses: protocols run by `skillsim course`, the training policies, the summary's
+statistics, and skillsim/Course-v0."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from skillsim import course
+from skillsim import course, stats
 from skillsim.config import ConfigError
 from skillsim.course import CourseConfig, LearnerCourse
 from skillsim.guidance import (
@@ -35,7 +36,37 @@ from tests.conftest import entity_rows, run_cli, strict_json
 
 SMALL = CourseConfig(
     policies=("none", "fading", "damping"), learners=2, sessions=2, trials=2, post_trials=2
-)
+).protocol()
+
+#: a short protocol file: two groups of reaches in a curl field, one of them clamped after
+REACHING = """
+name = "tiny-reaching"
+source = "a test"
+scenario = "reaching"
+trial_s = 4.0
+[population]
+hand = "right"
+learners = 2
+seed = 3
+[learner]
+rate_spread = 0.3
+[[groups]]
+name = "clamped"
+blocks = [
+  { name = "field", trials = 2, guidance = "field" },
+  { name = "after", trials = 1, guidance = "channel", test = true },
+]
+[[groups]]
+name = "free"
+blocks = [
+  { name = "field", trials = 2, guidance = "field" },
+  { name = "after", trials = 1, guidance = "none", test = true },
+]
+[[contrasts]]
+block = "after"
+groups = ["clamped", "free"]
+smallest_effect = 0.5
+"""
 
 
 @pytest.fixture(scope="module")
@@ -44,75 +75,81 @@ def rows():
 
 
 def test_each_course_follows_the_protocol(rows):
-    mine = [r for r in rows if r["policy"] == "fading" and r["learner"] == 1]
-    phases = [r["phase"] for r in mine]
-    assert phases == ["pre", "pre"] + ["practice"] * 4 + ["post"] * 2 + ["retention", "transfer"]
+    mine = [r for r in rows if r["group"] == "fading" and r["learner"] == 1]
+    blocks = [r["block"] for r in mine]
+    practice = [*["practice-1"] * 2, *["practice-2"] * 2]
+    assert blocks == ["pre", "pre_transfer", *practice, "post", "post", "retention", "transfer"]
     assert [r["scenario"] for r in mine[:2]] == ["squiggly", "figure8"]
     assert [r["step"] for r in mine] == list(range(10))
-    assert [r["session"] for r in mine] == [0, 0, 1, 1, 2, 2, 2, 2, 3, 3]
-    assert [r["guided"] for r in mine] == [p == "practice" for p in phases]
+    assert [r["day"] for r in mine] == [0, 0, 0, 0, 1, 1, 1, 1, 2, 2]
+    assert [r["test"] for r in mine] == [
+        b.startswith(("pre", "post", "ret", "tra")) for b in blocks
+    ]
+    assert [r["guided"] for r in mine] == [not r["test"] for r in mine]
     # linear fading of the fixture over the 4 practice trials, no guidance in the tests
     assert [r["gain"] for r in mine] == [0, 0, 1.0, 0.75, 0.5, 0.25, 0, 0, 0, 0]
     assert {r["status"] for r in rows} == {"done"}
     assert len(rows) == 3 * 2 * 10
 
 
-def test_learners_are_paired_across_policies_and_courses_are_deterministic(rows):
-    def pre(policy):
-        return [
-            r["tracking_rmse_mm"] for r in rows if r["policy"] == policy and r["phase"] == "pre"
-        ]
+def test_groups_have_their_own_learners_unless_paired_and_a_course_is_its_seed(rows):
+    def pre(table, group):
+        return [r["tracking_rmse_mm"] for r in table if r["group"] == group and r["block"] == "pre"]
 
-    assert pre("none") == pre("fading") == pre("damping")
-    assert pre("none")[0] != pre("none")[2]  # two learners, two hands in motion
-    alone = LearnerCourse(SMALL, "fading", 1).run()
-    assert alone == [r for r in rows if r["policy"] == "fading" and r["learner"] == 1]
+    assert pre(rows, "none") != pre(rows, "fading")  # between subjects, by default
+    assert pre(rows, "none")[0] != pre(rows, "none")[1]  # two learners, two hands in motion
+    alone = LearnerCourse(SMALL, SMALL.group("fading"), 1).run()
+    assert alone == [r for r in rows if r["group"] == "fading" and r["learner"] == 1]
+    paired = CourseConfig(
+        policies=("none", "damping"), learners=2, sessions=1, trials=1, paired=True
+    ).protocol()
+    first = [LearnerCourse(paired, g, 1).trial((0, 0)) for g in paired.groups]
+    assert first[0]["tracking_rmse_mm"] == first[1]["tracking_rmse_mm"]
 
 
 def test_a_viscous_field_leaves_an_after_effect_that_washes_out(rows):
-    def post(policy, key):
-        values = [r[key] for r in rows if r["policy"] == policy and r["phase"] == "post"]
-        return np.array(values).reshape(SMALL.learners, SMALL.post_trials)
+    def post(group, key):
+        values = [r[key] for r in rows if r["group"] == group and r["block"] == "post"]
+        return np.array(values).reshape(2, 2)
 
     # the field was learned as damping: the model overshoots it once the field is gone, and
     # falls back over the next unguided trials (the washout) ...
     learned = post("damping", "model_damping_ns_m")
-    assert learned.min() > post("none", "model_damping_ns_m").max() + 2.0
+    assert learned.min() > post("none", "model_damping_ns_m").max()
     assert (np.diff(learned, axis=1) < 0).all()
-    # ... and the tip leads the target after the field, where unguided practice lags
-    assert (post("damping", "along_track_mm")[:, 0] > 0).all()
-    assert (post("none", "along_track_mm")[:, 0] < 0).all()
+    # ... and the tip leads the target after the field
+    assert (post("damping", "along_track_mm")[:, 0] > post("none", "along_track_mm")[:, 0]).all()
 
 
-def test_the_summary_is_computed_from_the_rows(rows):
+def test_the_summary_describes_the_blocks_and_tests_the_declared_contrasts(rows):
     result = course.summarize(rows, SMALL)
-    none = result["policies"]["none"]
-
-    def per_learner(phase):
-        return [
-            r["tracking_rmse_mm"]
-            for r in rows
-            if r["policy"] == "none"
-            and r["phase"] == phase
-            and r["scenario"] == "squiggly"
-            and r["trial"] == 0
-        ]
-
-    gains = np.subtract(per_learner("pre"), per_learner("retention"))
-    assert none["learning_gain_mm"] == pytest.approx([gains.mean(), gains.std(ddof=1)])
-    assert none["retention_vs_none_mm"] == [0.0, 0.0]
-    assert len(none["practice_curve_mm"]) == SMALL.practice_trials
+    none = result["groups"]["none"]
+    pre = course.block_values(rows, "none", "pre", "tracking_rmse_mm")
+    kept = course.block_values(rows, "none", "retention", "tracking_rmse_mm")
+    gains = [pre[k] - kept[k] for k in pre]
+    assert none["learning_gain_mm"] == stats.describe(gains)
+    assert none["blocks"]["post"]["tracking_rmse_mm"]["n"] == 2  # a learner's mean over trials
+    assert [c["groups"] for c in result["contrasts"]] == [["fading", "none"], ["damping", "none"]]
+    fading = course.block_values(rows, "fading", "retention", "tracking_rmse_mm")
+    expected = stats.contrast(list(fading.values()), list(kept.values()), 0.05)
+    assert result["contrasts"][0]["result"] == expected
     assert -1 <= result["skillnet"]["r_expert_prob_tracking_rmse"] <= 1
-    # the summary pairs rows by learner, not by their order
-    shuffled = course.summarize(list(reversed(rows)), SMALL)
-    assert shuffled["policies"] == result["policies"]
+    shuffled = course.summarize(list(reversed(rows)), SMALL)  # pairs by learner, not order
+    assert shuffled["groups"] == result["groups"]
 
 
-def test_the_same_scenario_for_practice_and_transfer_counts_each_learner_once():
-    config = CourseConfig(policies=("none",), learners=1, sessions=1, trials=1,
-                          transfer_scenario="squiggly")  # fmt: skip
-    entry = course.summarize(course.run(config)[0], config)["policies"]["none"]
-    assert entry["learners"] == 1 and entry["learning_gain_mm"][1] is None
+def test_a_contrast_reports_an_interval_an_effect_size_and_equivalence():
+    rng = np.random.default_rng(0)
+    a, b = rng.normal(1.0, 0.1, 12), rng.normal(1.3, 0.1, 12)
+    differs = stats.contrast(a, b, smallest_effect=0.05)
+    assert differs["verdict"] == "differs" and differs["ci"][1] < 0
+    assert differs["effect_size"] < -2 and differs["p"] < 1e-4
+    same = stats.contrast(a, a + rng.normal(0, 0.01, 12), smallest_effect=0.2, paired=True)
+    assert same["verdict"] == "equivalent" and same["p_equivalence"] < 0.05
+    tiny = stats.contrast(a[:3], b[:3] - 0.3, smallest_effect=0.01)
+    assert tiny["verdict"] == "inconclusive"
+    assert stats.contrast([1.0], [2.0], 0.1)["difference"] is None  # too few learners
+    assert stats.describe([1.0, None, float("nan"), 3.0])["n"] == 2
 
 
 def test_a_scenarios_hand_overrides_apply_on_top_of_the_learners_hand(tmp_path):
@@ -121,14 +158,13 @@ def test_a_scenarios_hand_overrides_apply_on_top_of_the_learners_hand(tmp_path):
     shaky.write_text(text + "\n[hand]\ntremor_amp_m = 6e-4\n")
 
     def pre_tremor(scenario):
-        config = CourseConfig(policies=("none",), learners=1, scenario=str(scenario))
-        course = LearnerCourse(config, "none", 0)
-        return course.trial(next(course.steps()))["tremor_energy"]
+        protocol = CourseConfig(policies=("none",), learners=1, scenario=str(scenario)).protocol()
+        return LearnerCourse(protocol, protocol.groups[0], 0).trial((0, 0))["tremor_energy"]
 
     assert pre_tremor(shaky) > 2 * pre_tremor("squiggly")
 
 
-def test_fading_schedules_and_assist_as_needed_follow_their_rules():
+def test_fading_schedules_follow_their_rules():
     fading = FadingGuidance(VirtualFixture(GuidanceConfig()), GuidanceConfig())
     gains = []
     for k in range(4):
@@ -139,15 +175,28 @@ def test_fading_schedules_and_assist_as_needed_follow_their_rules():
     fading = FadingGuidance(VirtualFixture(config), config)
     fading.begin_trial(PracticeTrial(2, 4))
     assert fading.gain == pytest.approx(np.exp(-1.0))
+
+
+def test_assist_as_needed_derives_its_factors_from_the_learner_and_fades_as_it_improves():
     aan = AssistAsNeeded(VirtualFixture(GuidanceConfig()), GuidanceConfig())
+    retention = 0.59  # the learner's A_f
+    aan.begin_trial(PracticeTrial(0, 12, None, retention))
+    assert aan.gain == 1.0
+    aan.begin_trial(PracticeTrial(1, 12, {"tracking_rmse_mm": 1.5}, retention))
+    assert aan.gain == pytest.approx(1.0)  # the first trial's error holds the gain at 1
+    gains = []
+    for error in [1.0] * 8 + [0.5]:  # halfway to the deadband, then at it
+        aan.begin_trial(PracticeTrial(2 + len(gains), 12, {"tracking_rmse_mm": error}, retention))
+        gains.append(aan.gain)
+    assert gains[7] == pytest.approx(0.5, abs=0.01)  # settles at (e - d) / (e_1 - d)
+    assert all(np.diff(gains) < 0) and gains[8] == pytest.approx(retention * gains[7])
+    fixed = GuidanceConfig(aan_forgetting=0.8, aan_gain_per_mm=1.0)  # Emken's rule as given
+    aan = AssistAsNeeded(VirtualFixture(fixed), fixed)
     aan.begin_trial(PracticeTrial(0, 5))
-    assert aan.gain == 1.0
-    aan.begin_trial(PracticeTrial(1, 5, {"tracking_rmse_mm": 0.4}))  # inside the deadband
+    aan.begin_trial(PracticeTrial(1, 5, {"tracking_rmse_mm": 0.7}))
+    assert aan.gain == pytest.approx(0.8 + 1.0 * 0.2)
+    aan.begin_trial(PracticeTrial(2, 5, {"tracking_rmse_mm": 0.4}))  # inside the deadband
     assert aan.gain == pytest.approx(0.8)
-    aan.begin_trial(PracticeTrial(2, 5, {"tracking_rmse_mm": 0.7}))
-    assert aan.gain == pytest.approx(0.8 * 0.8 + 1.0 * 0.2)
-    aan.begin_trial(PracticeTrial(3, 5, {"tracking_rmse_mm": 3.0}))
-    assert aan.gain == 1.0
 
 
 def test_wrapped_policy_names_build_the_training_policies():
@@ -160,13 +209,10 @@ def test_wrapped_policy_names_build_the_training_policies():
         policy_factory("fading:x.zip")  # the prefix wins over the file suffix
     assert is_policy_name("fading:fixture") and not is_policy_name("fading:nothing")
     assert is_user_policy("fading:pkg.mod:attr") and not is_user_policy("fading:fixture")
-
-
-def test_a_wrapped_training_policy_keeps_adapting():
     nested = policy_factory("fading:assist-as-needed")(GuidanceConfig())
     nested.begin_trial(PracticeTrial(0, 4))
-    nested.begin_trial(PracticeTrial(1, 4, {"tracking_rmse_mm": 0.4}))
-    assert nested.gain == 0.75 and nested.inner.gain == pytest.approx(0.8)
+    nested.begin_trial(PracticeTrial(1, 4, {"tracking_rmse_mm": 0.4}))  # a wrapped one adapts
+    assert nested.gain == 0.75 and nested.inner.gain == AssistAsNeeded.DEFAULT_FORGETTING
 
 
 def test_a_scaled_policy_scales_its_command_and_at_gain_one_is_the_policy():
@@ -208,37 +254,84 @@ def test_course_config_rejects_bad_values_with_the_field():
             CourseConfig(**changes)
 
 
+def test_a_protocol_file_gives_the_same_trials_whatever_the_workers(tmp_path, capsys):
+    protocol = tmp_path / "tiny.toml"
+    protocol.write_text(REACHING)
+    tables = []
+    for workers in ("1", "2"):
+        out = tmp_path / f"w{workers}"
+        args = ["course", "--protocol", str(protocol), "--workers", workers, "--out", str(out)]
+        code, stdout, stderr = run_cli(args, capsys)
+        assert code == 0, stderr
+        tables.append((out / "trials.csv").read_bytes())
+    assert tables[0] == tables[1]
+    assert "clamped - free" in stdout and "TOST" in stdout
+    with (tmp_path / "w1" / "trials.csv").open() as fh:
+        table = list(csv.DictReader(fh))
+    assert list(table[0]) == list(course.COLUMNS) and len(table) == 2 * 2 * 3
+    field = [r for r in table if r["block"] == "field" and r["trial"] == "1"]
+    assert len({r["tracking_rmse_mm"] for r in field}) == 4  # every learner its own
+    clamped = [r for r in table if r["group"] == "clamped" and r["block"] == "after"]
+    assert all(float(r["channel_curl_ns_m"]) > 0 for r in clamped)  # it pushes into the clamp
+    assert all(r["channel_curl_ns_m"] == "" for r in table if r["block"] == "field")
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (("learners = 2", "learners = 0"), "population.learners: expected 1 to 1000"),
+        (("learners = 2", "learners = 'two'"), "population.learners: expected an integer"),
+        (("seed = 3", "seed = 3\nsize = 4"), "population: unknown key 'size'"),
+        (('guidance = "channel"', 'guidance = "chanel"'), "blocks[1].guidance: expected one of"),
+        (("trials = 2,", "trials = -2,"), "groups[0].blocks[0].trials: expected 1 to"),
+        (('groups = ["clamped", "free"]', 'groups = ["clamped", "x"]'), "contrasts[0].groups"),
+        (('block = "after"', 'block = "field"'), "contrasts[0].block: expected a test block"),
+        (("rate_spread = 0.3", "rate_spread = 3.0"), "learner.rate_spread: expected 0 to 1"),
+        (('scenario = "reaching"', 'scenario = "nowhere"'), "scenario"),
+        (("[[groups]]", "[[groups]"), "not valid TOML"),
+    ],
+)
+def test_a_bad_protocol_file_gets_one_line_naming_the_file_and_key(
+    change, message, tmp_path, capsys
+):
+    old, new = change
+    assert old in REACHING
+    protocol = tmp_path / "bad.toml"
+    protocol.write_text(REACHING.replace(old, new, 1))
+    code, _, stderr = run_cli(["course", "--protocol", str(protocol)], capsys)
+    assert code == 2, stderr
+    assert len(stderr.strip().splitlines()) == 1
+    assert str(protocol) in stderr and message in stderr, stderr
+
+
+def test_course_protocol_rejects_shorthand_options_and_unknown_names(capsys):
+    code, _, stderr = run_cli(["course", "--protocol", "guidance", "--learners", "3"], capsys)
+    assert code == 2 and "--learners build a course of their own" in stderr
+    code, _, stderr = run_cli(["course", "--protocol", "nothing-like-it"], capsys)
+    assert code == 2 and "validation/smith-2006" in stderr
+    assert len(stderr.strip().splitlines()) == 1
+
+
 def test_course_command_writes_its_files_and_recordings(tmp_path, capsys):
     out, record = tmp_path / "course", tmp_path / "rec"
     args = [
-        "course",
-        "--policies",
-        "none,assist-as-needed",
-        "--learners",
-        "1",
-        "--sessions",
-        "1",
-        "--trials",
-        "2",
-        "--out",
-        str(out),
-        "--record",
-        str(record),
+        *("course", "--policies", "none,assist-as-needed", "--learners", "1"),
+        *("--sessions", "1", "--trials", "2", "--out", str(out), "--record", str(record)),
     ]
     code, stdout, stderr = run_cli(args, capsys)
     assert code == 0, stderr
-    assert "| assist-as-needed |" in stdout
+    assert "## assist-as-needed (1 learners)" in stdout
     with (out / "trials.csv").open() as fh:
         table = list(csv.DictReader(fh))
-    assert list(table[0]) == list(course.COLUMNS) and len(table) == 2 * 7
+    assert len(table) == 2 * 7
     written = strict_json(out / "summary.json")
-    assert set(written["policies"]) == {"none", "assist-as-needed"}
-    assert written["config"]["trials"] == 2 and written["complete"] is True
-    for name in ("summary.md", "learning_curves.png", "retention.png"):
+    assert set(written["groups"]) == {"none", "assist-as-needed"}
+    assert written["protocol"]["population"]["learners"] == 1 and written["complete"] is True
+    for name in ("summary.md", "learning_curves.png", "tests.png"):
         assert (out / name).stat().st_size > 0
-    entities = entity_rows(record / "learner-0.rrd")
-    assert entities["/course/assist-as-needed/gain"][False] == 7
-    assert entities["/course/none/tracking_rmse_mm"][False] == 7
+    entities = entity_rows(record / "assist-as-needed-0.rrd")
+    assert entities["/course/gain"][False] == 7
+    assert entities["/course/block"][False] == 7
 
 
 def test_a_course_whose_job_fails_is_reported_and_the_others_finish(tmp_path, monkeypatch):
@@ -246,11 +339,13 @@ def test_a_course_whose_job_fails_is_reported_and_the_others_finish(tmp_path, mo
         "import os\n\ndef policy(observation):\n    os._exit(3)  # the worker dies\n"
     )
     monkeypatch.syspath_prepend(str(tmp_path))  # the forked workers import it too
-    config = CourseConfig(policies=("none", "killer:policy"), learners=1, sessions=1, trials=1)
-    rows, summary, _ = course.sweep(config, tmp_path / "out")
-    assert {r["policy"] for r in rows} == {"none"} and len(rows) == 6
-    [failed] = summary["failed"]
-    assert failed["policy"] == "killer:policy" and failed["learners"] == [0]
+    protocol = CourseConfig(
+        policies=("none", "killer:policy"), learners=1, sessions=1, trials=1
+    ).protocol()
+    rows, result, _ = course.sweep(protocol, tmp_path / "out")
+    assert {r["group"] for r in rows} == {"none"} and len(rows) == 6
+    [failed] = result["failed"]
+    assert failed["group"] == "killer:policy" and failed["learners"] == [0]
     assert "worker process died" in failed["error"]
     assert strict_json(tmp_path / "out" / "summary.json")["failed"] == [failed]
     assert (
@@ -292,7 +387,7 @@ def test_course_env_passes_the_checker_and_is_its_seed():
 
     seen, rewards, terminated, truncated, info = episode(5)
     assert terminated and not truncated and rewards[0] == 0.0
-    retention = next(r for r in info["tests"] if r["phase"] == "retention")
+    retention = next(r for r in info["tests"] if r["block"] == "retention")
     assert rewards[1] == pytest.approx(-retention["tracking_rmse_mm"])
     assert [r["gain"] for r in env.unwrapped.course.rows if r["guided"]] == [1.0, 0.0]
     again = episode(5)

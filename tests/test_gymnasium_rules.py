@@ -320,7 +320,7 @@ def test_course_env_checks_its_actions_ends_clearly_and_pickles():
     assert first[4]["row"]["gain"] == 1.0  # clipped to [0, 1]
     assert data_equivalence(first, mirrored, exact=True)
     *_, terminated, _, info = env.step(np.array([0.3], np.float32))
-    assert terminated and [row["phase"] for row in info["tests"]] == [
+    assert terminated and [row["block"] for row in info["tests"]] == [
         "post",
         "retention",
         "transfer",

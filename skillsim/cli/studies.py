@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from pathlib import Path
 from typing import Any
@@ -205,12 +206,36 @@ def compare_command(
     say_written(written)
 
 
+#: the course command's options that build the shorthand protocol (CourseConfig's fields)
+SHORTHAND = (
+    "policies",
+    "hand",
+    "learners",
+    "sessions",
+    "trials",
+    "trial_s",
+    "post_trials",
+    "retention_days",
+    "scenario",
+    "transfer_scenario",
+    "seed",
+    "paired",
+    "smallest_effect_mm",
+)
+
+
 @cli.command()
+@option(
+    "--protocol",
+    help="A protocol file (.toml) or a shipped protocol's name (protocols/); without it the "
+    "options below build the classic course.",
+)
 @option(
     "--policies",
     default=",".join(CourseConfig.policies),
     callback=comma_list,
-    help="Comma-separated policies to train with (as --guidance of `skillsim run` takes them).",
+    help="Comma-separated policies to train with, a group each (as --guidance of `skillsim "
+    "run` takes them).",
 )
 @option("--hand", default=CourseConfig.hand, help="A profile, or cohort:expert/cohort:novice.")
 @option("--learners", type=click.IntRange(1, 1000), default=CourseConfig.learners)
@@ -222,12 +247,22 @@ def compare_command(
 @scenario_option
 @option("--transfer-scenario", default=CourseConfig.transfer_scenario)
 @seed_option
+@option("--paired", is_flag=True, help="The same learners in every group (else each its own).")
+@option(
+    "--smallest-effect-mm",
+    type=float,
+    default=CourseConfig.smallest_effect_mm,
+    help="Smallest retention difference of interest against `none`, mm (the equivalence test).",
+)
 @backend_options
 @resume_option
 @mentor_option
 @option("--out", type=PATH, help="Folder for trials.csv, summary.json, summary.md, figures.")
 @option("--record", type=PATH, help="Folder for one .rrd per learner (timeline 'trial').")
+@click.pass_context
 def course(
+    ctx: click.Context,
+    protocol: str | None,
     out: Path | None,
     record: Path | None,
     backend: Backend,
@@ -235,27 +270,105 @@ def course(
     mentor: str,
     **sizes: Any,
 ) -> None:
-    """Train learners under each policy and test them unguided: pre-test, practice, post-test,
-    retention and transfer (paired: the same learners for every policy)."""
+    """Train groups of learners through a protocol's blocks and test them: a protocol file
+    (--protocol), or the classic course (pre-test, practice, post-test, retention and
+    transfer, a group per policy)."""
     from skillsim import course as course_mod
+    from skillsim import protocol as protocol_mod
 
     check_resume(resume, out)
-    with flags(*sizes, "mentor"):
-        config = course_mod.CourseConfig(**sizes, guidance=GuidanceConfig(mentor=mentor))
-        check_inputs(config.guidance)
+    given = {
+        name
+        for name in (*SHORTHAND, "mentor")
+        if ctx.get_parameter_source(name) is click.core.ParameterSource.COMMANDLINE
+    }
+    if protocol is not None:
+        clashing = sorted(given - {"mentor"})
+        if clashing:
+            listed = ", ".join("--" + name.replace("_", "-") for name in clashing)
+            raise SkillsimError(f"--protocol: {listed} build a course of their own; give either")
+        plan = protocol_mod.load(protocol_mod.resolve(protocol))
+        if "mentor" in given:
+            plan = dataclasses.replace(
+                plan, guidance=dataclasses.replace(plan.guidance, mentor=mentor)
+            )
+    else:
+        with flags(*SHORTHAND):
+            plan = course_mod.CourseConfig(
+                **sizes, guidance=GuidanceConfig(mentor=mentor)
+            ).protocol()
+    with flags("mentor"):
+        check_inputs(plan.guidance)
     for folder, flag in ((out, "--out"), (record, "--record")):
         if folder is not None:
             check_folder(folder, flag)
-    total = len(config.policies) * config.learners
+    total = len(plan.groups) * plan.population.learners
     with terminal.progress("training", "courses", total) as update:
         _, summary, written = course_mod.sweep(
-            config, out, record, backend, resume, lambda done, _: update(done)
+            plan, out, record, backend, resume, lambda done, _: update(done)
         )
-    for group in summary["failed"]:
-        learners = ", ".join(map(str, group["learners"]))
+    for failure in summary["failed"]:
+        learners = ", ".join(map(str, failure["learners"]))
         terminal.stderr.print(
-            f"skillsim: the courses of {group['policy']} learners {learners} failed twice: "
-            f"{group['error']}"
+            f"skillsim: the courses of {failure['group']} learners {learners} failed twice: "
+            f"{failure['error']}"
         )
     say_written(written)
-    terminal.print_text(course_mod.markdown(summary, config))
+    terminal.print_text(course_mod.markdown(summary, plan))
+
+
+@cli.command()
+@option(
+    "--only",
+    default="",
+    callback=comma_list,
+    help="Comma-separated experiments to run (default: all; `skillsim validate --list`).",
+)
+@option("--list", "list_only", is_flag=True, help="List the experiments and their sources.")
+@option(
+    "--learners",
+    type=click.IntRange(2, 1000),
+    help="Learners per group [default: each protocol's]; fewer for a quick check.",
+)
+@option(
+    "--scale",
+    type=click.FloatRange(0.05, 1.0),
+    default=1.0,
+    help="Each block's trials times this (at least one): a quick, reduced run.",
+)
+@backend_options
+@option("--out", type=PATH, help="Folder for report.md, results.json and each experiment's.")
+def validate(
+    only: list[str] | None,
+    list_only: bool,
+    learners: int | None,
+    scale: float,
+    backend: Backend,
+    out: Path | None,
+) -> None:
+    """Run the virtual trainee through published experiments (protocols/validation/) and
+    judge each by a rule written before the run: reproduced, not reproduced or inconclusive."""
+    from skillsim import validate as validate_mod
+
+    if list_only:
+        for name in validate_mod.EXPERIMENTS:
+            source = validate_mod.experiment_protocol(name, None, 1.0).source
+            terminal.print_text(f"{name}: {source}")
+        return
+    if out is None:
+        raise SkillsimError("--out: a folder for the report is needed (or --list)")
+    names = only or list(validate_mod.EXPERIMENTS)
+    plans = validate_mod.protocols(names, learners, scale)
+    check_folder(out, "--out")
+    total = sum(len(p.groups) * p.population.learners for p in plans.values())
+    finished: dict[str, int] = {}
+    with terminal.progress("validating", "courses", total) as update:
+
+        def advance(name: str, done: int, _: int) -> None:
+            finished[name] = done
+            update(sum(finished.values()), name)
+
+        results, written = validate_mod.run(names, out, backend, learners, scale, advance)
+    say_written(written)
+    for r in results:
+        terminal.print_text(f"{r['experiment']}: {r['verdict']}")

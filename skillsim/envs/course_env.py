@@ -7,6 +7,7 @@ ends after the unguided post-tests, the retention test and the transfer test.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
@@ -51,9 +52,9 @@ class CourseEnv(gym.Env):
 
     Args:
         policy: the built-in policy whose gain the action sets (default the ``fixture``).
-        config: the course (its ``policies`` and ``learners`` are not used), a
+        config: the course (its ``policies``, ``learners`` and ``paired`` are not used), a
             :class:`CourseConfig` or its fields as a dict (what ``EnvSpec.to_json`` turns it
-            into); the learner is drawn from the reset seed.
+            into); the learner is drawn from the reset seed (a cohort draw by default).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": []}
@@ -68,7 +69,9 @@ class CourseEnv(gym.Env):
         if config is not None and not isinstance(config, CourseConfig):
             raise ConfigError(f"config: expected a CourseConfig or a dict, got {config!r}")
         self.policy = policy
-        self.config = config or CourseConfig(policies=(policy,))
+        self.config = config or CourseConfig()
+        #: the course: one group, practising with ``policy``
+        self.protocol = dataclasses.replace(self.config, policies=(policy,)).protocol()
         self.action_space = spaces.Box(0.0, 1.0, shape=(1,), dtype=np.float32)
         high = np.array([*OBSERVED.values(), 1.0, 1.0], dtype=np.float32)
         self.observation_space = spaces.Box(np.zeros_like(high), high, dtype=np.float32)
@@ -87,8 +90,10 @@ class CourseEnv(gym.Env):
         super().reset(seed=seed)
         learner = int(self.np_random.integers(2**31))
         guidance = ScaledGuidance(policy_factory(self.policy)(self.config.guidance), gain=0.0)
-        self.course = LearnerCourse(self.config, self.policy, learner, guidance)
-        self._protocol = self.course.protocol()
+        group = self.protocol.groups[0]
+        self.course = LearnerCourse(self.protocol, group, learner, guidance)
+        self._guidance = guidance
+        self._protocol = self.course.protocol_steps()
         self._next = 0  # the protocol's next trial
         self.gain = 0.0
         row = self._trial()  # the pre-tests
@@ -104,21 +109,20 @@ class CourseEnv(gym.Env):
         if action.shape != self.action_space.shape or not np.isfinite(action).all():
             raise ValueError(f"action: expected (1,) finite numbers (a gain), got {action!r}")
         self.gain = float(np.clip(action[0], 0.0, 1.0))
-        self.course.policy.gain = self.gain
+        self._guidance.gain = self.gain
         row = self._trial()
         info: dict[str, Any] = {"row": row}
         if self.course.practiced < self.config.practice_trials:
             return self._observe(row), 0.0, False, False, info
         tests = [self._trial() for _ in self._protocol[self._next :]]
-        retention = next(r for r in tests if r["phase"] == "retention")
+        retention = next(r for r in tests if r["block"] == "retention")
         info["tests"] = tests
         error = retention["tracking_rmse_mm"]  # None only if the trial diverged at once
         reward = -(OBSERVED["tracking_rmse_mm"] if error is None else float(error))
         return self._observe(row), reward, True, False, info
 
     def _trial(self) -> dict[str, Any]:
-        """Begin and run the protocol's next trial; its row."""
+        """Run the protocol's next trial; its row."""
         step = self._protocol[self._next]
         self._next += 1
-        self.course.begin(step)
         return self.course.trial(step)

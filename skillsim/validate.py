@@ -1,0 +1,480 @@
+"""`skillsim validate`: the virtual trainee against published experiments.
+
+Each :class:`Experiment` is a shipped protocol (``protocols/validation/NAME.toml``) that
+replicates a published experiment on the simulated trainee, the published finding in words
+(with its numbers where they were read), what is measured, and the rule that decides whether
+the simulation reproduces it. Protocols, learner parameters and rules were committed before
+the experiments were run (``git log protocols/validation skillsim/validate.py``), and are not
+changed to make a finding pass. A verdict is ``reproduced``, ``not reproduced``, or
+``inconclusive`` (the rule's interval includes both answers).
+
+The force-field experiments measure adaptation as the curl field the learner's internal model
+expects over the field's gain, the compensation (1: fully adapted), from its state before each
+trial; in error-clamp trials also as the clamp's force fitted to the field's shape
+(``course.channel_curl_ns_m``), what Smith et al. measured.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from skillsim import course, plots, stats
+from skillsim import protocol as protocol_mod
+from skillsim.config import ConfigError
+from skillsim.jobs import Backend
+from skillsim.outputs import write_json, write_text
+from skillsim.protocol import Protocol
+
+#: a verdict and the simulated figures behind it
+Judgement = tuple[str, dict[str, Any]]
+REPRODUCED, NOT_REPRODUCED, INCONCLUSIVE = "reproduced", "not reproduced", "inconclusive"
+
+
+@dataclasses.dataclass(frozen=True)
+class Experiment:
+    """A published experiment: its protocol's ``name``, the ``finding`` it reports, the
+    ``rule`` that judges the simulation, and ``judge(rows, protocol)`` that applies it."""
+
+    name: str
+    finding: str
+    rule: str
+    judge: Callable[[list[dict[str, Any]], Protocol], Judgement]
+    #: the measures per trial that the experiment's figure draws, (key, label) per panel
+    curves: tuple[tuple[str, str], ...] = (("tracking_rmse_mm", "tracking RMSE (mm)"),)
+
+
+# --- measures -------------------------------------------------------------------------------
+
+
+def _learners(rows: list[dict[str, Any]], group: str) -> list[int]:
+    return sorted({r["learner"] for r in rows if r["group"] == group})
+
+
+def _first(
+    rows: list[dict[str, Any]], group: str, block: str, key: str, trial: int = 0
+) -> dict[int, float]:
+    """Learner -> ``key`` in trial ``trial`` of ``block`` (a state column holds the state
+    before the trial: the first row of a block has the state after the block before)."""
+    out: dict[int, float] = {}
+    for r in rows:
+        if r["group"] == group and r["block"] == block and r["trial"] == trial:
+            out[r["learner"]] = r[key]
+    return out
+
+
+def _by_trial(rows: list[dict[str, Any]], group: str, block: str, key: str) -> np.ndarray:
+    """(trials,) the mean over learners of ``key`` in each trial of ``block``."""
+    mine = [r for r in rows if r["group"] == group and r["block"] == block]
+    trials = sorted({r["trial"] for r in mine})
+    return np.array([np.nanmean([_num(r[key]) for r in mine if r["trial"] == t]) for t in trials])
+
+
+def _num(value: Any) -> float:
+    return math.nan if value is None else float(value)
+
+
+def _mean(values: dict[int, Any] | list) -> float:
+    data = list(values.values()) if isinstance(values, dict) else list(values)
+    finite = [_num(v) for v in data if v is not None and math.isfinite(_num(v))]
+    return float(np.mean(finite)) if finite else math.nan
+
+
+def _field_gain(protocol: Protocol) -> float:
+    """The curl gain c of the protocol's field (N s/m): of C = [[., c], [-c, .]] in the
+    horizontal plane, its antisymmetric part."""
+    c = np.array(protocol.guidance.field_ns_m).reshape(3, 3) * protocol.guidance.field_gain
+    return float((c[0, 1] - c[1, 0]) / 2)
+
+
+def _compensation(value: float, protocol: Protocol) -> float:
+    return value / _field_gain(protocol)
+
+
+# --- the experiments' judges (their rules are in EXPERIMENTS) -------------------------------
+
+
+def judge_smith(rows: list[dict[str, Any]], protocol: Protocol) -> Judgement:
+    def compensation(group: str, block: str, trial: int = 0) -> float:
+        return _compensation(_mean(_first(rows, group, block, "model_curl_ns_m", trial)), protocol)
+
+    adapted = compensation("clamp", "field-b")
+    unlearned = compensation("clamp", "clamp")
+    clamp = _by_trial(rows, "clamp", "clamp", "channel_curl_ns_m") / _field_gain(protocol)
+    early = float(np.nanmax(clamp[:2])) if clamp.size else math.nan
+    peak = float(np.nanmax(clamp)) if clamp.size else math.nan
+    last = float(clamp[-1]) if clamp.size else math.nan
+    naive = compensation("savings", "field-a", 1) - compensation("savings", "field-a")
+    relearned = compensation("savings", "relearn", 1) - compensation("savings", "relearn")
+    figures = {
+        "compensation_after_field_a": adapted,
+        "compensation_after_field_b": unlearned,
+        "clamp_compensation_by_trial": clamp.tolist(),
+        "clamp_first_two_max": early,
+        "clamp_last": last,
+        "first_trial_gain_naive": naive,
+        "first_trial_gain_relearning": relearned,
+    }
+    checks = {
+        "adapts": adapted >= 0.5,
+        "unlearns_rapidly": unlearned <= 0.1,
+        "recovers": early >= unlearned + 0.1,
+        "fades": last < 0.6 * peak,
+        "savings": relearned >= 1.2 * naive,
+    }
+    figures["checks"] = checks
+    return (REPRODUCED if all(checks.values()) else NOT_REPRODUCED), figures
+
+
+def judge_scheidt(rows: list[dict[str, Any]], protocol: Protocol) -> Judgement:
+    figures: dict[str, Any] = {}
+    kept = {}
+    for group in ("channel", "errors-allowed"):
+        adapted = _compensation(_mean(_first(rows, group, "after", "model_curl_ns_m")), protocol)
+        curve = _by_trial(rows, group, "after", "model_curl_ns_m") / _field_gain(protocol)
+        left = float(curve[-1]) if curve.size else math.nan
+        kept[group] = left / adapted if adapted else math.nan
+        figures[group] = {
+            "compensation_after_field": adapted,
+            "compensation_by_trial": curve.tolist(),
+            "fraction_kept": kept[group],
+        }
+    checks = {
+        "both_adapt": all(figures[g]["compensation_after_field"] >= 0.5 for g in kept),
+        "washes_out_with_errors": kept["errors-allowed"] < 0.5,
+        "persists_in_the_channel": kept["channel"] >= 2 * kept["errors-allowed"],
+    }
+    figures["checks"] = checks
+    return (REPRODUCED if all(checks.values()) else NOT_REPRODUCED), figures
+
+
+def judge_shadmehr(rows: list[dict[str, Any]], protocol: Protocol) -> Judgement:
+    group = protocol.groups[0].name
+    baseline = _by_trial(rows, group, "baseline", "lateral_mm")
+    early = _first(rows, group, "early", "lateral_mm")
+    late = _by_trial(rows, group, "practice", "lateral_mm")
+    after = _first(rows, group, "after", "lateral_mm")
+    learners = sorted(set(early) & set(after))
+    mirrored = [np.sign(after[k]) == -np.sign(early[k]) for k in learners if early[k] and after[k]]
+    early_mean, after_mean = _mean(early), _mean(after)
+    figures = {
+        "baseline_lateral_mm": float(np.nanmean(np.abs(baseline))) if baseline.size else None,
+        "early_lateral_mm": early_mean,
+        "last_field_lateral_mm": float(late[-1]) if late.size else None,
+        "after_effect_lateral_mm": after_mean,
+        "learners_mirrored": float(np.mean(mirrored)) if mirrored else None,
+    }
+    checks = {
+        "the_field_deviates": abs(early_mean) >= 5 * figures["baseline_lateral_mm"],
+        "practice_straightens": abs(figures["last_field_lateral_mm"]) < 0.5 * abs(early_mean),
+        "after_effect_mirrors": (figures["learners_mirrored"] or 0) >= 0.8
+        and abs(after_mean) >= 0.3 * abs(early_mean),
+    }
+    figures["checks"] = checks
+    return (REPRODUCED if all(checks.values()) else NOT_REPRODUCED), figures
+
+
+def _practice(rows: list[dict[str, Any]], group: str) -> list[float]:
+    """Per learner, the mean tracking RMSE of its practice trials."""
+    values: dict[int, list[float]] = {}
+    for r in rows:
+        if r["group"] == group and not r["test"] and r["tracking_rmse_mm"] is not None:
+            values.setdefault(r["learner"], []).append(r["tracking_rmse_mm"])
+    return [float(np.mean(v)) for v in values.values()]
+
+
+def judge_guidance(rows: list[dict[str, Any]], protocol: Protocol) -> Judgement:
+    guided, unguided = _practice(rows, "guided"), _practice(rows, "unguided")
+    retention = {
+        g: list(course.block_values(rows, g, "retention", "tracking_rmse_mm").values())
+        for g in ("guided", "unguided")
+    }
+    smallest = protocol.contrasts[0].smallest_effect
+    contrast = stats.contrast(retention["guided"], retention["unguided"], smallest)
+    figures = {
+        "practice_guided_mm": stats.describe(guided),
+        "practice_unguided_mm": stats.describe(unguided),
+        "retention_guided_minus_unguided": contrast,
+    }
+    performs = float(np.mean(guided)) < 0.7 * float(np.mean(unguided))
+    low = contrast["ci"][0] if contrast["ci"] else None
+    if not performs or low is None:
+        verdict = NOT_REPRODUCED if not performs else INCONCLUSIVE
+    elif low > -smallest:
+        verdict = REPRODUCED  # not better than unguided practice by the smallest effect
+    elif contrast["ci"][1] < -smallest:
+        verdict = NOT_REPRODUCED  # guidance retained better
+    else:
+        verdict = INCONCLUSIVE
+    figures["checks"] = {"performs_best_while_guided": performs}
+    return verdict, figures
+
+
+def judge_milot(rows: list[dict[str, Any]], protocol: Protocol) -> Judgement:
+    gains = {}
+    for group in (g.name for g in protocol.groups):
+        pre = course.block_values(rows, group, "pre", "tracking_rmse_mm")
+        kept = course.block_values(rows, group, "retention", "tracking_rmse_mm")
+        gains[group] = [pre[k] - kept[k] for k in pre if pre[k] is not None and kept.get(k)]
+    figures: dict[str, Any] = {"learning_gain_mm": {g: stats.describe(v) for g, v in gains.items()}}
+    order = (
+        "less-skilled-guidance",
+        "less-skilled-augmentation",
+        "skilled-guidance",
+        "skilled-augmentation",
+    )
+    interaction = stats.linear_contrast([gains[g] for g in order], (1.0, -1.0, -1.0, 1.0))
+    figures["interaction_mm"] = interaction
+    if interaction["ci"] is None:
+        verdict = INCONCLUSIVE
+    elif interaction["ci"][0] > 0:
+        verdict = REPRODUCED
+    elif interaction["ci"][1] < 0:
+        verdict = NOT_REPRODUCED
+    else:
+        verdict = INCONCLUSIVE
+    return verdict, figures
+
+
+EXPERIMENTS: dict[str, Experiment] = {
+    "smith-2006": Experiment(
+        "smith-2006",
+        "After about 240 reaches in a curl field, 15 reaches in the opposite field brought "
+        "the adaptation to about zero (compensation 'zero or negative during the first few "
+        "trials in the error-clamp block'); in error-clamp trials it then 'rapidly rebounded "
+        "toward the initial adaptation' (significant at clamp trials 10-20), 'gradually "
+        "declined toward zero' and 'substantially fades away by trial 90': spontaneous "
+        "recovery, a slow process that outlasts a fast one. The two-state model fitted to "
+        "it predicts savings: field A relearned after B faster than it was first learned "
+        "(found in people for a counter-perturbation design by Zarahn et al. 2008).",
+        "Compensation (the model's expected curl / 13 N s/m): at least 0.5 after field A; "
+        "at most 0.1 after field B; in the first two clamp trials (20 reaches) the clamp's "
+        "compensation at least 0.1 above the model's after field B; the last clamp trial "
+        "below 0.6 of the clamp's peak; the compensation gained in the first trial of "
+        "relearning at least 1.2 times that gained in the first trial in field A. All five: "
+        "reproduced.",
+        judge_smith,
+        (
+            ("model_curl_ns_m", "the model's expected curl (N s/m)"),
+            ("channel_curl_ns_m", "clamp force: curl fit (N s/m)"),
+        ),
+    ),
+    "scheidt-2000": Experiment(
+        "scheidt-2000",
+        "After learning a viscous curl field, subjects whose reaches a stiff channel kept free "
+        "of kinematic errors 'persisted in generating large forces' that 'decreased slowly', "
+        "where recovery with errors allowed was 'much' faster.",
+        "Both groups' compensation at least 0.5 after the field; after 12 trials (120 "
+        "reaches) the errors-allowed group keeps less than half of its compensation, and the "
+        "channel group at least twice the fraction the errors-allowed group keeps.",
+        judge_scheidt,
+        (
+            ("model_curl_ns_m", "the model's expected curl (N s/m)"),
+            ("channel_curl_ns_m", "clamp force: curl fit (N s/m)"),
+        ),
+    ),
+    "shadmehr-mussa-ivaldi-1994": Experiment(
+        "shadmehr-mussa-ivaldi-1994",
+        "In a velocity-dependent field reaches were deviated at first and converged with "
+        "practice to paths like those in free space; when the field was removed the "
+        "after-effects were 'approximately mirror images' of the first errors in the field.",
+        "The mean lateral error of the first field trial at least 5 times the baseline's; the "
+        "last field trial's below half of it; the first trial after the field on the other "
+        "side for at least 80 % of learners, at least 0.3 of the first field error.",
+        judge_shadmehr,
+        (
+            ("lateral_mm", "lateral error, left of the motion (mm)"),
+            ("model_curl_ns_m", "the model's expected curl (N s/m)"),
+        ),
+    ),
+    "guidance-hypothesis": Experiment(
+        "guidance-hypothesis",
+        "Physical guidance improves performance while it is on; what is kept without it is "
+        "no better, or worse, than after unguided practice (Schmidt & Bjork 1992; Winstein "
+        "et al. 1994: physical guidance retained worst; Liu et al. 2006: haptic guidance no "
+        "better than a visual demonstration; Ivanova et al. 2022: trajectory guidance best "
+        "during training, hindering learning).",
+        "Guided practice error below 0.7 of unguided practice error; and the 95 % CI of the "
+        "retention difference guided - unguided above -0.05 mm (guidance not better than "
+        "unguided practice by the declared smallest effect): reproduced. The CI below "
+        "-0.05 mm: not reproduced; across it: inconclusive.",
+        judge_guidance,
+        (
+            ("tracking_rmse_mm", "tracking RMSE (mm)"),
+            ("practice_credit", "practice credit"),
+        ),
+    ),
+    "milot-2010": Experiment(
+        "milot-2010",
+        "Which training helps depends on initial skill: error amplification helped the more "
+        "skilled learn more than haptic guidance did, haptic guidance helped the less "
+        "skilled (Milot et al. 2010); guidance helped the retention of less-skilled learners "
+        "(Marchal-Crespo et al. 2010). Effect sizes were not read.",
+        "Learning gain = pre - retention tracking RMSE. The interaction (guidance - "
+        "augmentation gain) of the less skilled minus that of the skilled, with a 95 % "
+        "interval from the four groups: above 0, reproduced; below 0, not reproduced; "
+        "across 0, inconclusive.",
+        judge_milot,
+    ),
+}
+
+
+def reduced(protocol: Protocol, learners: int, scale: float) -> Protocol:
+    """``protocol`` with ``learners`` per group and every block's trials times ``scale`` (at
+    least one): a quick run of the same design (CI's)."""
+    groups = tuple(
+        dataclasses.replace(
+            g,
+            blocks=tuple(
+                dataclasses.replace(b, trials=max(1, round(b.trials * scale))) for b in g.blocks
+            ),
+        )
+        for g in protocol.groups
+    )
+    population = dataclasses.replace(protocol.population, learners=learners)
+    return dataclasses.replace(protocol, groups=groups, population=population)
+
+
+def experiment_protocol(name: str, learners: int | None, scale: float) -> Protocol:
+    """The protocol of the experiment ``name`` (reduced when ``learners`` is given or
+    ``scale`` < 1)."""
+    protocol = protocol_mod.load(protocol_mod.resolve(f"validation/{name}"))
+    if learners is not None or scale != 1.0:
+        protocol = reduced(protocol, learners or protocol.population.learners, scale)
+    return protocol
+
+
+def protocols(names: list[str], learners: int | None, scale: float) -> dict[str, Protocol]:
+    """The protocols of the experiments ``names`` (keys of ``EXPERIMENTS``), reduced as
+    :func:`experiment_protocol` does; an unknown name is a :class:`ConfigError`."""
+    unknown = [n for n in names if n not in EXPERIMENTS]
+    if unknown:
+        raise ConfigError(
+            f"--only: unknown experiment {unknown[0]!r} (expected {', '.join(EXPERIMENTS)})"
+        )
+    return {name: experiment_protocol(name, learners, scale) for name in names}
+
+
+def run(
+    names: list[str],
+    out: Path,
+    backend: Backend | None = None,
+    learners: int | None = None,
+    scale: float = 1.0,
+    progress: Callable[[str, int, int], None] | None = None,
+) -> tuple[list[dict[str, Any]], list[Path]]:
+    """Run the experiments ``names`` (keys of ``EXPERIMENTS``): each a course of its
+    protocol (``course.sweep`` into ``out/NAME``), judged. Returns the results (name, the
+    finding, the rule, the verdict, the figures) and the files written, among them
+    ``out/report.md`` and ``out/results.json``."""
+    plans = protocols(names, learners, scale)
+    results, written, reports = [], [], []
+    for name, protocol in plans.items():
+        experiment = EXPERIMENTS[name]
+        update = (lambda done, total, name=name: progress(name, done, total)) if progress else None
+        rows, summary, files = course.sweep(protocol, out / name, backend=backend, progress=update)
+        verdict, figures = experiment.judge(rows, protocol)
+        figure = out / name / "validation.png"
+        blocks = list(dict.fromkeys(b.name for g in protocol.groups for b in g.blocks))
+        plots.validation_curve(rows, blocks, list(experiment.curves), figure, name)
+        results.append(
+            {
+                "experiment": name,
+                "source": protocol.source,
+                "finding": experiment.finding,
+                "rule": experiment.rule,
+                "verdict": verdict,
+                "figures": figures,
+                "learners": protocol.population.learners,
+                "failed_courses": sum(len(f["learners"]) for f in summary["failed"]),
+            }
+        )
+        written += [*files, figure]
+        reports = write(results, out, learners, scale)  # after each: an interrupt keeps them
+    return results, written + reports
+
+
+def _show(value: Any) -> str:
+    """A simulated figure in a table cell: numbers to 3 digits, a described sample as its mean
+    and CI, a contrast as its sentence."""
+    if isinstance(value, bool):
+        return "yes" if value else "**no**"
+    if isinstance(value, float):
+        return "n/a" if not math.isfinite(value) else f"{value:.3g}"
+    if isinstance(value, dict) and "difference" in value:
+        return stats.sentence(value)
+    if isinstance(value, dict) and ("mean" in value or "estimate" in value):
+        centre = value.get("mean", value.get("estimate"))
+        if centre is None:
+            return "n/a (too few learners)"
+        ci = value.get("ci")
+        interval = f" [{ci[0]:.3g}, {ci[1]:.3g}]" if ci else ""
+        return f"{centre:.3g}{interval}"
+    if isinstance(value, list):
+        return "[" + ", ".join(_show(v) for v in value) + "]"
+    if isinstance(value, dict):
+        return "; ".join(f"{k}: {_show(v)}" for k, v in value.items())
+    return str(value)
+
+
+def _figure_rows(figures: dict[str, Any]) -> list[str]:
+    """A judgement's figures as table rows (``checks`` last, each a row)."""
+    lines = ["| figure | simulated |", "|---|---|"]
+    for key, value in figures.items():
+        if key == "checks":
+            continue
+        if isinstance(value, dict) and not {"mean", "estimate", "difference"} & set(value):
+            lines += [f"| {key}: {k} | {_show(v)} |" for k, v in value.items()]
+        else:
+            lines.append(f"| {key} | {_show(value)} |")
+    lines += [f"| check: {k} | {_show(v)} |" for k, v in figures.get("checks", {}).items()]
+    return lines
+
+
+def markdown(results: list[dict[str, Any]], learners: int | None, scale: float) -> str:
+    """The validation report: per experiment the published finding, the rule, the simulated
+    figures and the verdict."""
+    reduced_run = f" Reduced run: {learners} learners, trials x {scale:g}." if learners else ""
+    lines = [
+        "# skillsim validate: the virtual trainee against published experiments",
+        "",
+        "Protocols in `protocols/validation/`, the learner of `skillsim/learning.py` with the "
+        "parameters of its table, rules in `skillsim/validate.py`, all committed before the "
+        "run." + reduced_run,
+        "",
+        "| experiment | source | verdict |",
+        "|---|---|---|",
+        *(f"| {r['experiment']} | {r['source']} | **{r['verdict']}** |" for r in results),
+        "",
+    ]
+    for r in results:
+        lines += [
+            f"## {r['experiment']}: {r['verdict']}",
+            "",
+            f"*Published* ({r['source']}): {r['finding']}",
+            "",
+            f"*Rule*: {r['rule']}",
+            "",
+            f"*Simulated* ({r['learners']} learners per group):",
+            "",
+            *_figure_rows(r["figures"]),
+            "",
+            f"![{r['experiment']}]({r['experiment']}/validation.png)",
+            "",
+        ]
+    return "\n".join(lines) + "\n"
+
+
+def write(
+    results: list[dict[str, Any]], out: Path, learners: int | None, scale: float
+) -> list[Path]:
+    """``report.md`` and ``results.json`` in ``out``."""
+    out.mkdir(parents=True, exist_ok=True)
+    write_text(out / "report.md", markdown(results, learners, scale))
+    write_json(out / "results.json", {"learners": learners, "scale": scale, "results": results})
+    return [out / "report.md", out / "results.json"]

@@ -316,18 +316,17 @@ def validation_curve(
     starts = {}
     for r in rows:
         starts.setdefault(r["block"], r["step"])
-    for name in blocks:
-        if name in starts:
-            for ax in axes:
-                ax.axvline(starts[name] - 0.5, color="0.5", lw=0.6, ls=":")
-            axes[0].annotate(
-                name,
-                (starts[name] - 0.4, 1.0),
-                xycoords=("data", "axes fraction"),
-                va="bottom",
-                fontsize=7,
-            )
+    for k, name in enumerate(b for b in blocks if b in starts):
+        for ax in axes:
+            ax.axvline(starts[name] - 0.5, color="0.5", lw=0.6, ls=":")
+        axes[0].annotate(  # on three levels, so that short blocks' names do not overlap
+            name,
+            (starts[name] - 0.4, 1.01 + 0.07 * (k % 3)),
+            xycoords=("data", "axes fraction"),
+            va="bottom",
+            fontsize=7,
+        )
     axes[-1].set_xlabel("trial")
     axes[0].legend(fontsize=7, frameon=False, loc="best")
     fig.suptitle(f"{title}: mean and 95 % CI over learners", fontsize=10)
-    return _save(fig, path, rect=(0, 0, 1, 0.95))
+    return _save(fig, path, rect=(0, 0, 1, 0.92))

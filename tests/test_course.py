@@ -306,7 +306,7 @@ def test_a_bad_protocol_file_gets_one_line_naming_the_file_and_key(
 
 def test_course_protocol_rejects_shorthand_options_and_unknown_names(capsys):
     code, _, stderr = run_cli(["course", "--protocol", "guidance", "--learners", "3"], capsys)
-    assert code == 2 and "--learners build a course of their own" in stderr
+    assert code == 2 and "--learners set the shorthand course; give --protocol or" in stderr
     code, _, stderr = run_cli(["course", "--protocol", "nothing-like-it"], capsys)
     assert code == 2 and "validation/smith-2006" in stderr
     assert len(stderr.strip().splitlines()) == 1

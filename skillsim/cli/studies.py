@@ -286,7 +286,10 @@ def course(
         clashing = sorted(given - {"mentor"})
         if clashing:
             listed = ", ".join("--" + name.replace("_", "-") for name in clashing)
-            raise SkillsimError(f"--protocol: {listed} build a course of their own; give either")
+            raise SkillsimError(
+                f"--protocol: {listed} set the shorthand course; give --protocol or the "
+                "shorthand's options, not both"
+            )
         plan = protocol_mod.load(protocol_mod.resolve(protocol))
         if "mentor" in given:
             plan = dataclasses.replace(

@@ -645,6 +645,30 @@ def _table(header: list[str], rows: list[list[str]]) -> list[str]:
     return lines + ["| " + " | ".join(row) + " |" for row in rows]
 
 
+def _group_lines(name: str, entry: dict[str, Any]) -> list[str]:
+    """A group's section of the summary: its blocks' table and its gains."""
+    table = [
+        [
+            block_name,
+            "test" if block["test"] else f"practice: {block['policy']}",
+            _cell(block["tracking_rmse_mm"]),
+            _cell(block["along_track_mm"]),
+            _cell(block["expert_prob"]),
+        ]
+        for block_name, block in entry["blocks"].items()
+    ]
+    header = ["block", "kind", "tracking RMSE (mm)", "along-track (mm)", "P(expert)"]
+    derived = [f"{key}: {_cell(entry[key])}" for key in DERIVED if key in entry]
+    return [
+        f"## {name} ({entry['learners']} learners)",
+        "",
+        *_table(header, table),
+        "",
+        *(f"- {d}" for d in derived),
+        "",
+    ]
+
+
 def markdown(summary: dict[str, Any], protocol: Protocol, complete: bool = True) -> str:
     """The summary as markdown: each group's blocks (tracking RMSE, along-track error,
     P(expert)), its gains, the contrasts and SkillNet's correlations."""
@@ -672,25 +696,8 @@ def markdown(summary: dict[str, Any], protocol: Protocol, complete: bool = True)
         "",
     ]
     for group in protocol.groups:
-        entry = summary["groups"].get(group.name)
-        if entry is None:
-            continue
-        table = [
-            [
-                name,
-                "test" if block["test"] else f"practice: {block['policy']}",
-                _cell(block["tracking_rmse_mm"]),
-                _cell(block["along_track_mm"]),
-                _cell(block["expert_prob"]),
-            ]
-            for name, block in entry["blocks"].items()
-        ]
-        lines += [f"## {group.name} ({entry['learners']} learners)", ""]
-        lines += _table(
-            ["block", "kind", "tracking RMSE (mm)", "along-track (mm)", "P(expert)"], table
-        )
-        derived = [f"{name}: {_cell(entry[name])}" for name in DERIVED if name in entry]
-        lines += ["", *(f"- {d}" for d in derived), ""]
+        if group.name in summary["groups"]:
+            lines += _group_lines(group.name, summary["groups"][group.name])
     if summary["contrasts"]:
         lines += ["## Contrasts, declared in the protocol", ""]
         for c in summary["contrasts"]:

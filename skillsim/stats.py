@@ -70,6 +70,20 @@ def _pairs(first: Sequence[float | None], second: Sequence[float | None]) -> np.
     return np.array(kept, dtype=float).reshape(-1, 2).T
 
 
+def _exact(difference: float, smallest_effect: float) -> dict[str, Any]:
+    """A contrast's figures when every learner gives the same value: the difference is
+    known exactly, so every test is decided (p 0 or 1)."""
+    return {
+        "difference": difference,
+        "ci": [difference, difference],
+        "p": 0.0 if difference else 1.0,
+        "p_equivalence": 0.0 if abs(difference) < smallest_effect else 1.0,
+        "p_not_lower": 0.0 if difference > -smallest_effect else 1.0,
+        "p_not_higher": 0.0 if difference < smallest_effect else 1.0,
+        "verdict": "differs" if difference else "equivalent",
+    }
+
+
 def contrast(
     first: Sequence[float | None],
     second: Sequence[float | None],
@@ -100,13 +114,7 @@ def contrast(
     difference = float(a.mean() - b.mean())
     spread = (a - b).std() if paired else max(a.std(), b.std())
     if spread == 0:  # every learner the same: an exact difference
-        inside = abs(difference) < smallest_effect
-        out.update(difference=difference, ci=[difference, difference], p=0.0 if difference else 1.0)
-        out.update(p_equivalence=0.0 if inside else 1.0)
-        out.update(p_not_lower=0.0 if difference > -smallest_effect else 1.0)
-        out.update(p_not_higher=0.0 if difference < smallest_effect else 1.0)
-        out["verdict"] = "differs" if difference else "equivalent"
-        return out
+        return out | _exact(difference, smallest_effect)
 
     def test(shift: float = 0.0, alternative: str = "two-sided"):
         if paired:

@@ -32,6 +32,7 @@ from skillsim.guidance import check_inputs
 from skillsim.jobs import Backend
 from skillsim.outputs import check_folder, write_folder
 from skillsim.policy import GuidanceConfig
+from skillsim.protocol import Protocol
 from skillsim.skillnet.checkpoint import load_checkpoint
 
 
@@ -224,6 +225,37 @@ SHORTHAND = (
 )
 
 
+def _course_plan(
+    ctx: click.Context, protocol: str | None, mentor: str, sizes: dict[str, Any]
+) -> Protocol:
+    """The protocol ``skillsim course`` runs: the file or shipped name ``protocol`` (the
+    shorthand's options then refused, ``--mentor`` applied), or the shorthand's."""
+    from skillsim import course as course_mod
+    from skillsim import protocol as protocol_mod
+
+    given = {
+        name
+        for name in (*SHORTHAND, "mentor")
+        if ctx.get_parameter_source(name) is click.core.ParameterSource.COMMANDLINE
+    }
+    if protocol is None:
+        with flags(*SHORTHAND):
+            return course_mod.CourseConfig(
+                **sizes, guidance=GuidanceConfig(mentor=mentor)
+            ).protocol()
+    clashing = sorted(given - {"mentor"})
+    if clashing:
+        listed = ", ".join("--" + name.replace("_", "-") for name in clashing)
+        raise SkillsimError(
+            f"--protocol: {listed} set the shorthand course; give --protocol or the "
+            "shorthand's options, not both"
+        )
+    plan = protocol_mod.load(protocol_mod.resolve(protocol))
+    if "mentor" in given:
+        plan = dataclasses.replace(plan, guidance=dataclasses.replace(plan.guidance, mentor=mentor))
+    return plan
+
+
 @cli.command()
 @option(
     "--protocol",
@@ -274,32 +306,9 @@ def course(
     (--protocol), or the classic course (pre-test, practice, post-test, retention and
     transfer, a group per policy)."""
     from skillsim import course as course_mod
-    from skillsim import protocol as protocol_mod
 
     check_resume(resume, out)
-    given = {
-        name
-        for name in (*SHORTHAND, "mentor")
-        if ctx.get_parameter_source(name) is click.core.ParameterSource.COMMANDLINE
-    }
-    if protocol is not None:
-        clashing = sorted(given - {"mentor"})
-        if clashing:
-            listed = ", ".join("--" + name.replace("_", "-") for name in clashing)
-            raise SkillsimError(
-                f"--protocol: {listed} set the shorthand course; give --protocol or the "
-                "shorthand's options, not both"
-            )
-        plan = protocol_mod.load(protocol_mod.resolve(protocol))
-        if "mentor" in given:
-            plan = dataclasses.replace(
-                plan, guidance=dataclasses.replace(plan.guidance, mentor=mentor)
-            )
-    else:
-        with flags(*SHORTHAND):
-            plan = course_mod.CourseConfig(
-                **sizes, guidance=GuidanceConfig(mentor=mentor)
-            ).protocol()
+    plan = _course_plan(ctx, protocol, mentor, sizes)
     with flags("mentor"):
         check_inputs(plan.guidance)
     for folder, flag in ((out, "--out"), (record, "--record")):

@@ -72,7 +72,7 @@ slow state keeps ``day_retention`` per day; practised variability is kept.
 
 **Learners differ.** ``rate_spread`` (a coefficient of variation) scales each learner's B_f
 and B_s by a log-normal draw from its seed (no published between-subject spread of two-state
-rates was found: an assumption, 0 by default).
+rates was found: an assumption, 0.3 by default; 0 gives every learner the set's rates).
 
 Parameters (all in :class:`LearnerConfig`, fixed before any study; ``docs/validation`` keeps
 the table and the calibration):
@@ -101,7 +101,7 @@ day_retention         0.9 of x_s per day           assumption (no sourced value 
 P_0                   10 min of credited practice  assumption (Heathcote 2000: the form)
 variability floor     the ``expert`` profile's     assumption
                       wander 0.3 mm, jerk 0.15 mm
-rate_spread           0 (populations: set it)      assumption (no spread found)
+rate_spread           0.3 (0: the set's rates)     assumption (no spread found)
 tremor_drop           0 (option: up to 0.5)        Mürbe et al. 2001 (no rate given)
 ====================  ===========================  ======================================
 """
@@ -172,7 +172,7 @@ class LearnerConfig:
     #: fraction of the tremor amplitude that long practice removes (0: tremor is fixed)
     tremor_drop: float = bounded(0.0, 0.0, 0.5)
     #: between-learner coefficient of variation of B_f and B_s (assumption)
-    rate_spread: float = bounded(0.0, 0.0, 1.0)
+    rate_spread: float = bounded(0.3, 0.0, 1.0)
 
     def __post_init__(self) -> None:
         check_bounds(self)

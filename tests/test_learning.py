@@ -73,7 +73,7 @@ def test_the_update_is_the_two_state_models_closed_form_on_synthetic_errors(effo
     state after n updates is the closed form of the two-state system,
     x_n = sum_{k < n} M^k b p, M = diag(A) - b 1^T ((I - M)^-1 (I - M^n) b p where I - M
     is invertible)."""
-    config = LearnerConfig(reliability=False, effort_retention=effort_retention)
+    config = LearnerConfig(reliability=False, effort_retention=effort_retention, rate_spread=0.0)
     learner = Learner(PROFILES["right"], seed=0, config=config)
     a_f, b_f, a_s, b_s = TWO_STATE["smith-2006"]
     a = np.array([a_f, a_s]) if effort_retention else np.ones(2)
@@ -98,7 +98,9 @@ def test_the_update_is_the_two_state_models_closed_form_on_synthetic_errors(effo
 def test_the_error_free_updates_of_a_clamp_show_spontaneous_recovery():
     """Field A, a few updates of field B until the model is back at zero, then updates with
     no error (an error clamp): the sum rebounds toward A as the fast state decays first."""
-    learner = Learner(PROFILES["right"], seed=0, config=LearnerConfig(reliability=False))
+    learner = Learner(
+        PROFILES["right"], seed=0, config=LearnerConfig(reliability=False, rate_spread=0.0)
+    )
     field = np.zeros_like(learner.fast)
     field[2] = 13.0
     for _ in range(240):
@@ -121,7 +123,7 @@ def test_the_kalman_rates_are_the_sets_at_the_reference_hand_and_fall_with_noise
         assert shaky[0] < b_f < steady[0] and shaky[1] < b_s < steady[1]
     assert noise_ratio(PROFILES["right"]) == pytest.approx(1.0)
     assert noise_ratio(PROFILES["novice"]) > 2.0 > 1.0 > noise_ratio(PROFILES["expert"])
-    learner = Learner(PROFILES["novice"], seed=0)
+    learner = Learner(PROFILES["novice"], seed=0, config=LearnerConfig(rate_spread=0.0))
     _trial(learner.profile(), learner)
     assert learner._rates()[0] < TWO_STATE["smith-2006"][1]  # a shaky hand learns slower
 
@@ -214,7 +216,9 @@ def test_learners_rates_differ_by_a_log_normal_draw_of_mean_one():
     assert np.log(scales).std(axis=0) == pytest.approx([0.3, 0.3], abs=0.02)
     again = Learner(PROFILES["right"], 7, config).rate_scale
     np.testing.assert_array_equal(again, scales[7])
-    assert (Learner(PROFILES["right"], 7).rate_scale == 1.0).all()  # no spread by default
+    assert (Learner(PROFILES["right"], 7).rate_scale == again).all()  # a spread by default
+    unspread = LearnerConfig(rate_spread=0.0)
+    assert (Learner(PROFILES["right"], 7, unspread).rate_scale == 1.0).all()
 
 
 def test_a_cohort_learner_is_a_deterministic_draw_per_index():

@@ -58,7 +58,7 @@ class SimConfig:
 
 @dataclasses.dataclass(frozen=True)
 class DeviceConfig:
-    """Phantom Premium 1.5A limits and encoder model (datasheet figures, design.md §3)."""
+    """Phantom Premium 1.5A limits and encoder model (the datasheet's figures)."""
 
     #: saturation of |F| at the tip; at most the 8.5 N peak
     max_force_n: float = bounded(8.5, 0.0, 8.5, "N", above=True)

@@ -3,7 +3,7 @@
 Spectral measures follow the paper (Sec. III): the Euclidean norm of the Fourier coefficients
 in a band, 8-12 Hz for tremor and >= 13 Hz for noise. Before any FFT each axis is detrended
 (least-squares line) and tapered with a Hann window; otherwise the path itself leaks into the
-high bins (design.md §2). Coefficients are scaled by Parseval so that the band "energy" reads
+high bins. Coefficients are scaled by Parseval so that the band "energy" reads
 as the RMS displacement in that band (m): a sinusoid of RMS r inside the band gives ~r.
 
 Approximate entropy of a trajectory is the mean of the per-axis ApEn, each axis with its own

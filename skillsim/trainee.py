@@ -4,7 +4,7 @@ Physics, not replay. The hand is a Cartesian mass-spring-damper attached to the 
 (mass on the stylus, spring and damper as three MuJoCo actuators pulling the tip toward the
 hand's *intended point*), so a device force really pushes the hand and the hand reacts.
 
-The intended point u(t) is voluntary motion (design.md §3):
+The intended point u(t) is voluntary motion:
 
     u = target + (g_ff M a_target + B_ff v_target) / K   internal-model feedforward
         + correction                                     delayed visual feedback (integral)
@@ -34,7 +34,7 @@ import numpy as np
 from skillsim.config import ConfigError, bounded, check_bounds, replace, require
 from skillsim.device import DEVICE_MASS_KG, SimConfig
 
-#: Physiological ranges of the hand's impedance (design.md §3: M ~ 0.55 kg, B ~ 6.5 N s/m,
+#: Physiological ranges of the hand's impedance (M ~ 0.55 kg, B ~ 6.5 N s/m,
 #: K ~ 135 N/m rising with grip) and of the correction time constant.
 HAND_RANGES: dict[str, tuple[float, float]] = {
     "mass_kg": (0.05, 5.0),
@@ -50,7 +50,7 @@ MAX_AMPLITUDE_M = 0.01
 
 @dataclasses.dataclass(frozen=True)
 class HandProfile:
-    """Synthetic trainee hand (design.md §3). Defaults: a healthy dominant (right) hand.
+    """Synthetic trainee hand. Defaults: a healthy dominant (right) hand.
 
     The hand is an endpoint impedance (``mass_kg``, ``damping_ns_m``, ``stiffness_n_m``) that
     pulls the stylus toward the intended point. Displacement amplitudes are RMS of the 3-D
@@ -148,7 +148,7 @@ class HandProfile:
 
 
 def non_dominant(dominant: HandProfile) -> HandProfile:
-    """The same person's non-dominant hand (design.md §3): about 30 % more tremor at the same
+    """The same person's non-dominant hand: about 30 % more tremor at the same
     frequency, 40 ms more visuomotor delay (and a correspondingly slower correction), less
     accurate feedforward, more wander and submovements (less smooth), more jitter."""
     return dataclasses.replace(

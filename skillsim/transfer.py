@@ -11,8 +11,8 @@ steps C <- C - lambda dL/dC on L = alpha L_intention + beta L_skill, C in metres
   entry is the mean product of two channels, as in Gatys et al. up to a constant).
 * L_intention = ||C - N|| (Frobenius, m; "trajectory") or ||f_C - f_N|| (latent vectors).
   The trajectory form's gradient is zero at C = N, so alpha does nothing on the first step.
-* The step acts on metres, and the change per step scales with 1/unit²: design.md §2
-  expected millimetres from its prototype, but with this SkillNet (log-spectrum input) one
+* The step acts on metres, and the change per step scales with 1/unit²: an earlier
+  prototype expected millimetres, but with this SkillNet (log-spectrum input) one
   step of lambda = 0.1 moves C by tenths of a metre (``docs/reproduce``). Nothing bounds the
   deviation; it is reported.
 
@@ -60,7 +60,7 @@ class PaperTransferConfig:
     C starts at N; ``iterations`` gradient steps C <- C - ``step`` dL/dC on
     L = ``alpha`` L_intention + ``beta`` L_skill. The step acts on C in metres: the change per
     step scales with 1/unit^2, so the paper's lambda = 0.1 is only meaningful with its units
-    (unknown; design.md §2). ``intention``: "trajectory" = ||C - N||, "latent" = ||f_C - f_N||.
+    (unknown). ``intention``: "trajectory" = ||C - N||, "latent" = ||f_C - f_N||.
     """
 
     alpha: float = bounded(1e-3, 0.0, 1e6)

@@ -86,7 +86,7 @@ def test_home_keyframe_puts_the_tip_at_the_workspace_centre(model):
 
 
 def test_link_masses_and_drive_figures(model):
-    # design.md §3: link masses 0.026, 0.026, 0.268, 0.215, 0.362 kg; the 0.215 kg drive link
+    # link masses 0.026, 0.026, 0.268, 0.215, 0.362 kg; the 0.215 kg drive link
     # rotates with q3 and is carried by the tendon armature, the others are bodies
     body_masses = sorted(m for m in model.body_mass[1:] if m > 0)  # the stylus is massless
     np.testing.assert_allclose(body_masses, [0.026146, 0.02622, 0.26784, 0.36159], atol=1e-6)

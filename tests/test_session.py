@@ -47,7 +47,7 @@ def test_same_seed_same_trace_and_another_seed_another():
 def test_left_hand_shakes_more_and_tracks_worse_than_right(seed):
     right = summary(Session(session_config(hand="right", seed=seed, duration=None)).run())
     left = summary(Session(session_config(hand="left", seed=seed, duration=None)).run())
-    # about 30 % more tremor at the tip (design.md §3), measured on the encoder
+    # about 30 % more tremor at the tip (the non-dominant hand's), measured on the encoder
     assert left["tremor_energy"] / right["tremor_energy"] == pytest.approx(1.3, abs=0.15)
     assert left["tracking_rmse_mm"] > right["tracking_rmse_mm"]
 

@@ -67,7 +67,7 @@ def test_wrong_input_shape_is_a_clear_error():
 
 
 def test_taper_keeps_a_tremor_free_path_out_of_the_high_bins():
-    # design.md §2: without a taper the path leaks into the >= 8 Hz bins
+    # without a taper the path leaks into the >= 8 Hz bins
     t = np.arange(600) / 30.0
     path = np.stack([0.25 + 0.04 * np.sin(0.3 * t), 0.03 * np.cos(0.21 * t) + 0.002 * t, 0 * t])
     tremor = np.zeros_like(path)

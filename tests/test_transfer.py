@@ -65,7 +65,7 @@ def test_paper_method_is_one_literal_gradient_step(model, mentor, left_window):
     expected = (c - config.step * grad).detach()[0].T.double().numpy()
     np.testing.assert_allclose(result.enhanced, expected, atol=1e-7)
     assert result.stop_reason == STOP_ITERATIONS and result.iterations == 1
-    # lambda = 0.1 on metres moves C far beyond the paper's 1 mm (design.md §2)
+    # lambda = 0.1 on metres moves C far beyond the paper's 1 mm
     assert metrics.deviation(result.enhanced, left_window)[0] > 1e-2
 
 

@@ -24,7 +24,16 @@ purpose: no single parameter separates the classes.
 
 ``population`` (the dominant hands of ordinary users, e.g. the dominant-hand experiment)
 takes the geometric mean of the two medians and the mean of the two means, with the same
-spreads. Generated cohorts are cached on disk, keyed by their config.
+spreads.
+
+``graded`` subjects span the continuum between the classes, for the graded skill score
+(``skillsim.skillnet.score``): each draws two novice weights uniform in [0, 1], one for the
+traits practice changes (``LEARNABLE``: submovements, wander, the internal model's gain) and
+one for those it does not (``FIXED``: tremor, jitter, delay); each parameter's median (or
+mean) lies that far from the expert's toward the novice's (0: expert, 1: novice, on a log
+scale for the lognormal ones), with the same spreads. The weights are kept with the trials.
+
+Generated cohorts are cached on disk, keyed by their config.
 """
 
 from __future__ import annotations
@@ -78,16 +87,63 @@ _SHARED = {
     "stiffness_n_m": (135.0, 25.0, 80.0, 200.0),
 }
 TRAINING_TASKS = ("suturing", "needle_passing", "circle", "figure8")
+#: the graded cohort's tasks: every built-in paced task, the practice tasks included
+GRADED_TASKS = (*TRAINING_TASKS, "squiggly", "reaching")
+#: the traits practice changes (``skillsim.learning``) and those it leaves as they are
+LEARNABLE = ("jerk_amp_m", "wander_amp_m", "feedforward_gain")
+FIXED = ("tremor_amp_m", "noise_amp_m", "delay_s")
+KINDS = ("expert", "novice", "population", "graded")
 
 
 def sample_profile(kind: str, rng: np.random.Generator) -> HandProfile:
-    """A dominant hand drawn from the ``kind`` distribution (module docstring)."""
+    """A dominant hand drawn from the ``kind`` distribution (module docstring; not
+    ``graded``, which :func:`sample_graded` draws)."""
     weight = {"expert": 0.0, "novice": 1.0, "population": 0.5}[kind]
+    return _draw(dict.fromkeys((*_LOGNORMAL, *_NORMAL), weight), rng)
+
+
+def sample_graded(rng: np.random.Generator) -> tuple[HandProfile, tuple[float, float]]:
+    """A dominant hand of the ``graded`` cohort and its novice weights (learnable, fixed),
+    each uniform in [0, 1] (module docstring)."""
+    learnable, fixed = (float(w) for w in rng.uniform(size=2))
+    weights = {name: learnable if name in LEARNABLE else fixed for name in (*_LOGNORMAL, *_NORMAL)}
+    return _draw(weights, rng), (learnable, fixed)
+
+
+def learnable_skill(profile: HandProfile) -> float:
+    """The skill of ``profile``'s learnable traits as the graded cohort defines it: 1 minus
+    the mean novice weight of its ``LEARNABLE`` parameters, each placed between the expert's
+    and the novice's median (log scale) or mean; 1 = expert, 0 = novice (beyond either end
+    it goes past 1 or below 0). A learner's true state, which a score should track."""
+    weights = []
+    for name in LEARNABLE:
+        value = getattr(profile, name)
+        if name in _LOGNORMAL:
+            expert, novice, _ = _LOGNORMAL[name]
+            weights.append(math.log(value / expert) / math.log(novice / expert))
+        else:
+            expert, novice, *_ = _NORMAL[name]
+            weights.append((value - expert) / (novice - expert))
+    return 1.0 - float(np.mean(weights))
+
+
+def trial_target(trial: Trial) -> np.ndarray:
+    """The target (T, 3) m a cohort trial tracked: its task's target at the sample times."""
+    times = np.arange(len(trial.positions)) / trial.rate_hz
+    return _scenario(trial.task).target(times)
+
+
+def _draw(weights: dict[str, float], rng: np.random.Generator) -> HandProfile:
+    """A hand whose class parameters lie ``weights[name]`` of the way from the expert's to
+    the novice's median or mean (log scale for the lognormal ones), drawn with the spreads
+    of the module docstring."""
     values: dict[str, float] = {}
     for name, (expert, novice, sigma) in _LOGNORMAL.items():
+        weight = weights[name]
         median = np.exp((1 - weight) * np.log(expert) + weight * np.log(novice))
         values[name] = float(median * np.exp(sigma * rng.standard_normal()))
     for name, (expert, novice, sd, low, high) in _NORMAL.items():
+        weight = weights[name]
         mean = (1 - weight) * expert + weight * novice
         values[name] = float(np.clip(mean + sd * rng.standard_normal(), low, high))
     for name, (mean, sd, low, high) in _SHARED.items():
@@ -112,9 +168,8 @@ class CohortConfig:
     hand: Literal["dominant", "non_dominant"] = "dominant"
 
     def __post_init__(self) -> None:
-        kinds = ("expert", "novice", "population")
         check_bounds(self)
-        require(set(self.classes) <= set(kinds), "classes", f"a subset of {kinds}", self.classes)
+        require(set(self.classes) <= set(KINDS), "classes", f"a subset of {KINDS}", self.classes)
         unknown = sorted(set(self.tasks) - set(scenario.builtin_names()))
         require(not unknown, "tasks", "built-in scenario names", unknown)
 
@@ -134,16 +189,21 @@ def _class_seeds(config: CohortConfig, class_index: int) -> list[np.random.SeedS
 
 @dataclasses.dataclass(frozen=True)
 class Subject:
-    """A synthetic subject: ``profile`` is the dominant hand; ``seed`` seeds its trials."""
+    """A synthetic subject: ``profile`` is the dominant hand; ``seed`` seeds its trials; a
+    ``graded`` subject's novice ``weights`` (learnable, fixed traits)."""
 
     name: str
     kind: str
     profile: HandProfile
     seed: int
+    weights: tuple[float, float] | None = None
 
     @property
     def label(self) -> int:
-        """EXPERT for the expert class, NOVICE otherwise."""
+        """EXPERT for the expert class (a graded subject: nearer the expert on average),
+        NOVICE otherwise."""
+        if self.weights is not None:
+            return EXPERT if sum(self.weights) < 1.0 else NOVICE
         return EXPERT if self.kind == "expert" else NOVICE
 
 
@@ -153,10 +213,13 @@ def subjects(config: CohortConfig) -> list[Subject]:
     for c, kind in enumerate(config.classes):
         for k, seq in enumerate(_class_seeds(config, c)):
             rng = np.random.default_rng(seq)
-            profile = sample_profile(kind, rng)
-            out.append(
-                Subject(f"{config.split}-{kind}-{k:03d}", kind, profile, int(rng.integers(2**31)))
-            )
+            weights = None
+            if kind == "graded":
+                profile, weights = sample_graded(rng)
+            else:
+                profile = sample_profile(kind, rng)
+            name = f"{config.split}-{kind}-{k:03d}"
+            out.append(Subject(name, kind, profile, int(rng.integers(2**31)), weights))
     return out
 
 
@@ -167,12 +230,13 @@ BATCH = 16
 
 
 def _config(job: Job) -> SessionConfig:
-    """The session config of one unguided cohort trial."""
+    """The session config of one unguided cohort trial (the scenario's hand overrides on the
+    subject's hand)."""
     profile, task, duration_s, seed = job
     return SessionConfig(
         scenario=_scenario(task),
         hand_name="synthetic",
-        hand=profile,
+        hand=_scenario(task).hand(profile),
         seed=seed,
         duration_s=duration_s,
     )
@@ -241,6 +305,18 @@ def synthetic_splits(seed: int, subjects: int, test_subjects: int) -> dict[str, 
     }
 
 
+def graded_splits(seed: int, subjects: int, test_subjects: int) -> dict[str, CohortConfig]:
+    """The cohorts of the graded data set (:func:`synthetic_splits`' sizes, one ``graded``
+    class on every task of ``GRADED_TASKS``); split names ``graded-*``, so their subjects are
+    not the expert/novice cohorts'."""
+    return {
+        split: dataclasses.replace(
+            config, classes=("graded",), tasks=GRADED_TASKS, split=f"graded-{split}"
+        )
+        for split, config in synthetic_splits(seed, subjects, test_subjects).items()
+    }
+
+
 def synthetic_sets(
     seed: int,
     subjects: int,
@@ -248,12 +324,15 @@ def synthetic_sets(
     backend: Backend | None = None,
     use_cache: bool = True,
     tracker: Tracker = untracked,
+    graded: bool = False,
 ) -> dict[str, tuple[dict[str, object], list[Trial]]]:
-    """The :func:`synthetic_splits` simulated on ``backend`` (or loaded from the cache):
-    split -> (its cohort's config as data, its trials). ``tracker(label, "trials", total)``
-    gives the ``update(done)`` each cohort reports to."""
+    """The :func:`synthetic_splits` (``graded``: :func:`graded_splits`) simulated on
+    ``backend`` (or loaded from the cache): split -> (its cohort's config as data, its
+    trials). ``tracker(label, "trials", total)`` gives the ``update(done)`` each cohort
+    reports to."""
     sets = {}
-    for name, config in synthetic_splits(seed, subjects, test_subjects).items():
+    splits = graded_splits if graded else synthetic_splits
+    for name, config in splits(seed, subjects, test_subjects).items():
         with tracker(f"simulating {name} cohort", "trials", n_trials(config)) as update:
             trials = generate(config, backend, lambda done, _: update(done), use_cache)
         sets[name] = (to_dict(config), trials)
@@ -302,6 +381,7 @@ def generate(
             task=task,
             name=f"{person.name}-{task}-{rep}",
             repetition=rep,
+            weights=person.weights,
         )
         for p, (person, task, rep, _, _) in zip(positions, plan, strict=True)
     ]

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import csv
 import dataclasses
-import functools
 import math
 from collections.abc import Callable, Hashable
 from pathlib import Path
@@ -18,11 +17,11 @@ from typing import Any
 import numpy as np
 
 from skillsim import jobs as jobs_mod
-from skillsim import plots
+from skillsim import plots, scoring
 from skillsim import scenario as scenario_mod
 from skillsim.batch import BatchSession
 from skillsim.config import ConfigError
-from skillsim.guidance import check_inputs, load_skillnet
+from skillsim.guidance import check_inputs
 from skillsim.jobs import Backend, JobFailed, SweepInterrupted, run_jobs
 from skillsim.journal import Journal
 from skillsim.outputs import writing
@@ -36,8 +35,6 @@ from skillsim.session import (
     run_to_end,
     trial_config,
 )
-from skillsim.skillnet.data import sliding_windows
-from skillsim.skillnet.model import expert_probability
 from skillsim.trace import Trace, summary
 from skillsim.trainee import PROFILES
 
@@ -52,6 +49,10 @@ MEASURES = (
     "mean_force_n",
     "peak_force_n",
 )
+#: per-run measures in every row beside ``MEASURES`` (not in the summary table): SkillNet's
+#: log-odds, the graded skill score and the objective measures of motion
+SCORES = ("expert_logit", "skill_score")
+OBJECTIVE = ("economy_of_motion", "sparc", "lag_ms", "task_time_s")
 LABELS = {
     "tracking_rmse_mm": "tracking RMSE (mm)",
     "path_rmse_mm": "path RMSE (mm)",
@@ -61,6 +62,12 @@ LABELS = {
     "expert_prob": "SkillNet P(expert)",
     "mean_force_n": "mean force (N)",
     "peak_force_n": "peak force (N)",
+    "expert_logit": "SkillNet log-odds (expert)",
+    "skill_score": "skill score (0 novice, 1 expert)",
+    "economy_of_motion": "economy of motion",
+    "sparc": "SPARC (per lap)",
+    "lag_ms": "along-track lag (ms)",
+    "task_time_s": "task time (s)",
 }
 
 
@@ -95,27 +102,17 @@ class CompareConfig:
         for hand in self.hands:
             if hand not in PROFILES:
                 raise ConfigError(f"hands: expected names from {', '.join(PROFILES)}, got {hand!r}")
-        scenario_mod.load(self.scenario, "scenario")
-
-
-@functools.cache
-def skillnet(weights: str):
-    """SkillNet from ``weights`` ("" = the shipped weights), loaded once per process."""
-    return load_skillnet(weights or None)
+        if scenario_mod.load(self.scenario, "scenario").self_paced:
+            raise ConfigError(
+                f"scenario: {self.scenario!r} is self-paced; compare runs paced trials of one "
+                "length (run it with skillsim run --pace self, or in a course)"
+            )
 
 
 def measure(trace: Trace, weights: str = "") -> dict[str, Any]:
-    """The run's figures (``trace.summary``) with ``expert_prob``, SkillNet's (``weights``; ""
-    = the shipped ones) mean expert probability over the trace's back-to-back 20 s windows
-    (None if shorter than one)."""
-    figures = summary(trace)
-    figures["expert_prob"] = None
-    model = skillnet(weights)
-    window = model.config.window
-    if len(trace.time) >= window:
-        windows = sliding_windows(trace.measured, window, window)
-        figures["expert_prob"] = float(expert_probability(model, windows).mean())
-    return figures
+    """The run's figures (``trace.summary``) with SkillNet's (``weights``; "" = the shipped
+    ones) and the graded score's assessment (:func:`skillsim.scoring.assess`)."""
+    return {**summary(trace), **scoring.assess(trace, weights)}
 
 
 #: one run of a comparison: policy, guidance config, scenario, hand, seed, duration (s)
@@ -143,7 +140,7 @@ def _row(job: Job, outcome: Ended) -> dict[str, Any]:
         "diverged": diverged,
         "error": None,
         "mean_novice_prob": figures["mean_novice_prob"],
-        **{key: figures[key] for key in MEASURES},
+        **{key: figures[key] for key in (*MEASURES, *SCORES, *OBJECTIVE)},
     }
 
 
@@ -249,7 +246,7 @@ def empty_row(
 ) -> dict[str, Any]:
     """The row of a run without figures: one an interrupt kept from running ("not run"), or
     one whose job failed ("failed", with its ``error``)."""
-    empty = dict.fromkeys(("diverged", "mean_novice_prob", *MEASURES))
+    empty = dict.fromkeys(("diverged", "mean_novice_prob", *MEASURES, *SCORES, *OBJECTIVE))
     return {"policy": policy, "hand": hand, "seed": seed, "status": status, **empty, "error": error}
 
 
@@ -328,6 +325,8 @@ def write(rows: list[dict[str, Any]], config: CompareConfig, out: Path) -> list[
         "error",
         "mean_novice_prob",
         *MEASURES,
+        *SCORES,
+        *OBJECTIVE,
     ]
     with writing(out / "results.csv") as path, path.open("w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=fields)

@@ -40,16 +40,25 @@ from skillsim import jobs as jobs_mod
 from skillsim import plots, stats
 from skillsim import scenario as scenario_mod
 from skillsim.batch import BatchSession
-from skillsim.compare import LABELS, MEASURES, measure
+from skillsim.cohort import learnable_skill
+from skillsim.compare import LABELS, MEASURES, OBJECTIVE, SCORES, measure
 from skillsim.config import ConfigError, bounded, check_bounds, to_dict
 from skillsim.guidance import check_inputs
 from skillsim.jobs import Backend, JobFailed, SweepInterrupted, run_jobs
 from skillsim.journal import Journal
 from skillsim.learning import Learner, LearnerConfig, starting_hand
 from skillsim.outputs import write_json, writing
+from skillsim.pace import self_paced
 from skillsim.policy import GuidanceConfig, GuidancePolicy, PracticeTrial, policy_factory
 from skillsim.protocol import Block, Contrast, Group, Population, Protocol, check_hand
-from skillsim.session import Ended, Session, SessionConfig, SimulationDiverged, ended_trace
+from skillsim.session import (
+    Ended,
+    Session,
+    SessionConfig,
+    SimulationDiverged,
+    ended_trace,
+    run_to_end,
+)
 from skillsim.trace import Trace
 
 #: the learner's state, and what it experienced in the trial, as columns of trials.csv
@@ -86,9 +95,12 @@ COLUMNS = (
     "gain",
     "status",
     *MEASURES,
+    *SCORES,
+    *OBJECTIVE,
     "along_track_mm",
     "lateral_mm",
     "channel_curl_ns_m",
+    "true_skill",
     *STATE,
     *EXPERIENCE,
 )
@@ -319,6 +331,8 @@ class LearnerCourse:
         block_index, trial = step
         block = self.group.blocks[block_index]
         task = self.tasks[self.protocol.scenario_of(block)]
+        if block.pace is not None:
+            task = task.with_pace(block.pace)
         policy = self.policy(block)
         head = {
             "group": self.group.name,
@@ -343,6 +357,8 @@ class LearnerCourse:
             seed=self.learner.next_seed(),
             duration_s=self.protocol.trial_s_of(block),
         )
+        if task.self_paced:  # the learner paces itself by its own accuracy now
+            config, _ = self_paced(config, self.learner)
         return config, policy, head
 
     def record(self, session: Session, outcome: Ended, head: dict[str, Any]) -> dict[str, Any]:
@@ -350,16 +366,18 @@ class LearnerCourse:
         (``outcome``: its trace, or the error that stopped it); its row, kept in ``rows``."""
         trace = ended_trace(outcome)
         figures = measure(trace, self.protocol.guidance.weights)
+        true_skill = learnable_skill(session.config.hand)  # the hand the trial began with
         experienced = self.learner.learn(session, trace)
         head = dict(head)
         state = head.pop("state")
         row = {
             **head,
             "status": "diverged" if isinstance(outcome, SimulationDiverged) else "done",
-            **{key: figures[key] for key in MEASURES},
+            **{key: figures[key] for key in (*MEASURES, *SCORES, *OBJECTIVE)},
             "along_track_mm": along_track_mm(trace),
             "lateral_mm": lateral_mm(trace),
             "channel_curl_ns_m": channel_curl_ns_m(trace),
+            "true_skill": true_skill,
             **state,
             **experienced,
         }
@@ -397,14 +415,19 @@ def run_courses(protocol: Protocol, group: str, learners: Sequence[int]) -> list
         for course in courses:
             course.begin(step)
         prepared = [course.prepare(step) for course in courses]
-        batch = BatchSession(
-            [c for c, _, _ in prepared],
-            [p for _, p, _ in prepared],
-            [course.learner for course in courses],
-        )
-        outcomes = batch.run()
+        configs = [c for c, _, _ in prepared]
+        learners = [course.learner for course in courses]
+        if len({c.n_samples for c in configs}) == 1:
+            batch = BatchSession(configs, [p for _, p, _ in prepared], learners)
+            sessions, outcomes = batch.sessions, batch.run()
+        else:  # self-paced trials last as long as each learner takes: one by one
+            sessions = [
+                Session(c, policy=p, learner=learner)
+                for (c, p, _), learner in zip(prepared, learners, strict=True)
+            ]
+            outcomes = [run_to_end(session) for session in sessions]
         for course, session, outcome, (_, _, head) in zip(
-            courses, batch.sessions, outcomes, prepared, strict=True
+            courses, sessions, outcomes, prepared, strict=True
         ):
             course.record(session, outcome, head)
     return [row for course in courses for row in course.rows]
@@ -553,6 +576,46 @@ def _correlation(x: list, y: list) -> float | None:
     return float(np.corrcoef(pairs[:, 0], pairs[:, 1])[0, 1])
 
 
+#: the measures a study can read learning from, and which way is better: +1 higher, -1 lower
+LEARNING_MEASURES = {
+    "skill_score": 1,
+    "expert_logit": 1,
+    "expert_prob": 1,
+    "economy_of_motion": -1,
+    "sparc": 1,
+    "lag_ms": -1,
+    "task_time_s": -1,
+}
+
+
+def tracking(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """How well each of ``LEARNING_MEASURES`` follows the learner's true state over the
+    unguided ``rows``: Pearson r with the tracking RMSE and with ``true_skill`` (the hand's
+    learnable skill, ``skillsim.cohort.learnable_skill``), and the share of learners whose
+    measure improves from their ``pre`` block to their ``retention`` block (None where a
+    group lacks them); the trials counted."""
+    unguided = [r for r in rows if not r["guided"]]
+    out = {}
+    for key, better in LEARNING_MEASURES.items():
+        values = [r[key] for r in unguided]
+        improving = []
+        for group in sorted({r["group"] for r in unguided}):
+            pre = block_values(unguided, group, "pre", key)
+            late = block_values(unguided, group, "retention", key)
+            improving += [
+                better * (late[k] - pre[k]) > 0
+                for k in pre
+                if pre[k] is not None and late.get(k) is not None
+            ]
+        out[key] = {
+            "trials": sum(v is not None for v in values),
+            "r_tracking_rmse": _correlation(values, [r["tracking_rmse_mm"] for r in unguided]),
+            "r_true_skill": _correlation(values, [r["true_skill"] for r in unguided]),
+            "improving_pre_to_retention": float(np.mean(improving)) if improving else None,
+        }
+    return out
+
+
 #: derived per-learner measures, when the group has the blocks they need: name ->
 #: (first block, second block, key): first - second
 DERIVED = {
@@ -574,12 +637,22 @@ def _group_summary(rows: list[dict[str, Any]], group: Group) -> dict[str, Any]:
             "policy": block.guidance,
             **{
                 key: stats.describe(list(block_values(mine, group.name, block.name, key).values()))
-                for key in ("tracking_rmse_mm", "expert_prob", "along_track_mm")
+                for key in (
+                    "tracking_rmse_mm",
+                    "expert_prob",
+                    "expert_logit",
+                    "skill_score",
+                    "along_track_mm",
+                    "task_time_s",
+                )
             },
         }
     steps = sorted({r["step"] for r in mine})
     entry["curve_mm"] = [
         stats.describe([r["tracking_rmse_mm"] for r in mine if r["step"] == s]) for s in steps
+    ]
+    entry["curve_skill_score"] = [
+        stats.describe([r["skill_score"] for r in mine if r["step"] == s]) for s in steps
     ]
     names = {b.name for b in group.blocks}
     for name, (first, second, key) in DERIVED.items():
@@ -626,7 +699,13 @@ def summarize(
             [r["expert_prob"] for r in unguided], variability
         ),
     }
-    return {"groups": groups, "contrasts": contrasts, "skillnet": skillnet, "failed": list(failed)}
+    return {
+        "groups": groups,
+        "contrasts": contrasts,
+        "skillnet": skillnet,
+        "measures": tracking(rows),
+        "failed": list(failed),
+    }
 
 
 def _cell(summary: dict[str, Any] | None, digits: int = 3) -> str:
@@ -654,10 +733,20 @@ def _group_lines(name: str, entry: dict[str, Any]) -> list[str]:
             _cell(block["tracking_rmse_mm"]),
             _cell(block["along_track_mm"]),
             _cell(block["expert_prob"]),
+            _cell(block["expert_logit"], 2),
+            _cell(block["skill_score"]),
         ]
         for block_name, block in entry["blocks"].items()
     ]
-    header = ["block", "kind", "tracking RMSE (mm)", "along-track (mm)", "P(expert)"]
+    header = [
+        "block",
+        "kind",
+        "tracking RMSE (mm)",
+        "along-track (mm)",
+        "P(expert)",
+        "log-odds",
+        "skill score",
+    ]
     derived = [f"{key}: {_cell(entry[key])}" for key in DERIVED if key in entry]
     return [
         f"## {name} ({entry['learners']} learners)",
@@ -712,12 +801,41 @@ def markdown(summary: dict[str, Any], protocol: Protocol, complete: bool = True)
     def r(value: float | None) -> str:
         return "n/a" if value is None else f"{value:+.2f}"
 
-    lines.append(
+    lines += [
         f"SkillNet as a learning curve, over the {net['trials']} unguided trials: Pearson r of "
         f"P(expert) with tracking RMSE {r(net['r_expert_prob_tracking_rmse'])}, with the "
-        f"learner's variability amplitude {r(net['r_expert_prob_variability'])}."
-    )
+        f"learner's variability amplitude {r(net['r_expert_prob_variability'])}.",
+        "",
+        *_measure_lines(summary["measures"]),
+    ]
     return "\n".join(lines) + "\n"
+
+
+def _measure_lines(measures: dict[str, dict[str, Any]]) -> list[str]:
+    """The summary's table of how each measure follows learning (:func:`tracking`)."""
+
+    def cell(value: float | None, fmt: str) -> str:
+        return "n/a" if value is None else fmt.format(value)
+
+    rows = [
+        [
+            LABELS.get(key, key),
+            str(entry["trials"]),
+            cell(entry["r_tracking_rmse"], "{:+.2f}"),
+            cell(entry["r_true_skill"], "{:+.2f}"),
+            cell(entry["improving_pre_to_retention"], "{:.0%}"),
+        ]
+        for key, entry in measures.items()
+        if entry["trials"]
+    ]
+    header = ["measure", "trials", "r with tracking RMSE", "r with true skill", "improving"]
+    return [
+        "How each measure follows learning over the unguided trials (true skill: the hand's "
+        "learnable traits, 1 expert, 0 novice; improving: learners better at retention than "
+        "at pre-test):",
+        "",
+        *_table(header, rows),
+    ]
 
 
 def write(

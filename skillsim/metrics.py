@@ -15,6 +15,7 @@ both are "higher is smoother" (values closer to zero).
 from __future__ import annotations
 
 import functools
+import math
 
 import numpy as np
 
@@ -239,3 +240,83 @@ def path_distance(x: np.ndarray, path: np.ndarray, chunk: int = 512) -> np.ndarr
         squared = np.sum(block**2, axis=1)[:, None] + path_norms[None, :] - 2 * block @ path.T
         out[start : start + chunk] = np.sqrt(np.maximum(squared.min(axis=1), 0.0))
     return out
+
+
+#: positions are low-passed below the tremor band (8-12 Hz) before economy of motion and
+#: SPARC: tremor does not learn, and at 30 Hz its speed would dominate both, Hz
+SMOOTHING_CUTOFF_HZ = 6.0
+
+
+def path_length(x: np.ndarray) -> float:
+    """Length of the polyline ``x`` (N, 3), same unit."""
+    return float(np.sum(np.linalg.norm(np.diff(np.asarray(x, dtype=float), axis=0), axis=1)))
+
+
+def economy_of_motion(
+    tip: np.ndarray, target: np.ndarray, rate_hz: float, cutoff_hz: float = SMOOTHING_CUTOFF_HZ
+) -> float:
+    """Economy of motion: the tip's path length over the target's, both (N, 3) at ``rate_hz``
+    (motion analysis' path length, normalised by what the task needs). The tip is low-passed
+    at ``cutoff_hz`` (zero-phase, :func:`lowpass`) first. Dimensionless; 1 = no wasted
+    motion, higher = more."""
+    travelled = path_length(lowpass(tip, rate_hz, cutoff_hz))
+    required = path_length(target)
+    if required <= 0:
+        raise ValueError("economy of motion needs a moving target (its path length is 0)")
+    return travelled / required
+
+
+def movement_sparc(
+    x: np.ndarray, rate_hz: float, segment: int, cutoff_hz: float = SMOOTHING_CUTOFF_HZ
+) -> float:
+    """Smoothness of ``x`` (N, 3) at ``rate_hz`` as movements: low-passed at ``cutoff_hz``
+    (zero-phase, below the tremor band), cut into back-to-back movements of ``segment``
+    samples (one lap of a path; the whole of ``x`` if it is shorter), and the mean of their
+    :func:`sparc` (SPARC is defined per discrete movement, Balasubramanian et al. 2015).
+    Dimensionless, <= 0; closer to 0 is smoother."""
+    smooth = lowpass(x, rate_hz, cutoff_hz)
+    segment = max(1, min(int(segment), len(smooth)))
+    starts = range(0, len(smooth) - segment + 1, segment)
+    return float(np.mean([sparc(smooth[k : k + segment], rate_hz) for k in starts]))
+
+
+def along_track_lag(
+    tip: np.ndarray, target: np.ndarray, rate_hz: float, max_lag_s: float = 1.0
+) -> float:
+    """The delay (s) that best aligns the tip (N, 3) with the target (N, 3), both at
+    ``rate_hz``: the tau in [-``max_lag_s``, ``max_lag_s``] that minimises the mean squared
+    distance between tip(t) and target(t - tau) (target linearly interpolated in time),
+    over the samples where both are defined. Positive: the tip lags; negative: it leads. On a
+    1 ms grid (the coarse minimum on a 10 ms grid, refined around it)."""
+    tip = np.asarray(tip, dtype=float)
+    target = np.asarray(target, dtype=float)
+    times = np.arange(len(tip)) / rate_hz
+    margin = math.ceil(max_lag_s * rate_hz)
+    if len(tip) <= 2 * margin + 2:
+        raise ValueError(
+            f"along-track lag needs more than {2 * margin + 2} samples, got {len(tip)}"
+        )
+    inner = slice(margin, len(tip) - margin)
+
+    def cost(lags: np.ndarray) -> np.ndarray:
+        shifted = times[inner][None, :] - lags[:, None]  # (L, n)
+        moved = np.stack([np.interp(shifted, times, target[:, k]) for k in range(3)], axis=-1)
+        return np.mean(np.sum((tip[inner][None] - moved) ** 2, axis=-1), axis=1)
+
+    coarse = np.arange(-max_lag_s, max_lag_s + 1e-9, 0.01)
+    best = coarse[int(np.argmin(cost(coarse)))]
+    fine = np.arange(best - 0.01, best + 0.01 + 1e-9, 0.001)
+    return float(fine[int(np.argmin(cost(fine)))])
+
+
+def arrival_time(
+    tip: np.ndarray, goal: np.ndarray, radius: float, rate_hz: float, after_s: float
+) -> float | None:
+    """The first time (s) at or after ``after_s`` at which the tip (N, 3) at ``rate_hz`` is
+    within ``radius`` of ``goal`` (3,) (same unit); None if it never is."""
+    tip = np.asarray(tip, dtype=float)
+    first = max(0, math.ceil(after_s * rate_hz - 1e-9))
+    near = np.linalg.norm(tip[first:] - np.asarray(goal), axis=1) <= radius
+    if not near.any():
+        return None
+    return (first + int(np.argmax(near))) / rate_hz

@@ -207,14 +207,16 @@ def learning_curves(
     path: Path,
     title: str,
 ) -> Path:
-    """Tracking RMSE and SkillNet's P(expert) over a course's trials, mean ± std over learners
+    """Tracking RMSE, the graded skill score and SkillNet's P(expert) over a course's trials,
+    mean ± std over learners
     (the shaded band), one panel row per measure and one colour per group, the groups'
     curves slightly apart so that none hides another; test trials (unguided) are filled
     markers, practice trials open ones."""
     plt = pyplot()
     colours = plt.get_cmap("tab10")
-    fig, axes = plt.subplots(2, 1, figsize=(10.0, 6.8), sharex=True)
-    for ax, key in zip(axes, ("tracking_rmse_mm", "expert_prob"), strict=True):
+    keys = ("tracking_rmse_mm", "skill_score", "expert_prob")
+    fig, axes = plt.subplots(len(keys), 1, figsize=(10.0, 9.0), sharex=True)
+    for ax, key in zip(axes, keys, strict=True):
         for j, group in enumerate(groups):
             mine = [r for r in rows if r["group"] == group and r[key] is not None]
             steps = sorted({r["step"] for r in mine})
@@ -236,7 +238,7 @@ def learning_curves(
     axes[0].yaxis.set_major_locator(ticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
     axes[0].yaxis.set_major_formatter(ticker.FormatStrFormatter("%g"))
     axes[0].yaxis.set_minor_formatter(ticker.NullFormatter())
-    axes[1].set_xlabel("trial of the course (filled: test trials, unguided; open: practice)")
+    axes[-1].set_xlabel("trial of the course (filled: test trials, unguided; open: practice)")
     fig.suptitle(f"{title}: learning curves, mean ± std over learners", fontsize=10)
     fig.legend(*axes[0].get_legend_handles_labels(), loc="center right", fontsize=8, frameon=False)
     return _save(fig, path, rect=(0, 0, 0.85, 0.96))

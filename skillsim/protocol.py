@@ -60,9 +60,11 @@ def check_hand(hand: str, key: str) -> None:
 @dataclasses.dataclass(frozen=True)
 class Block:
     """``trials`` trials of ``trial_s`` s (None: the protocol's) on ``scenario`` (None: the
-    protocol's) under the policy ``guidance``, after ``rest_days`` of rest. A ``test`` block
-    is what a study compares; the others are practice (a training policy such as ``fading``
-    schedules its gain over the group's practice trials)."""
+    protocol's) under the policy ``guidance``, after ``rest_days`` of rest; ``pace``
+    ``"self"``: self-paced trials (``skillsim.pace``: the trainee's own speed, as long as it
+    takes; ``trial_s`` does not apply), None: the scenario's. A ``test`` block is what a
+    study compares; the others are practice (a training policy such as ``fading`` schedules
+    its gain over the group's practice trials)."""
 
     name: str
     trials: int = bounded(1, 1, 10000)
@@ -71,10 +73,12 @@ class Block:
     trial_s: float | None = bounded(None, 1.0, 3600.0, "s")
     test: bool = False
     rest_days: float = bounded(0.0, 0.0, 3650.0, "days")
+    pace: str | None = None
 
     def __post_init__(self) -> None:
         check_bounds(self)
         require(bool(self.name.strip()), "name", "a non-empty name", self.name)
+        require(self.pace in (None, "paced", "self"), "pace", "paced or self", self.pace)
         policy_factory(self.guidance)  # an unknown or unloadable policy fails now
         if self.scenario is not None:
             scenario_mod.load(self.scenario, "scenario")

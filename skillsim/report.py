@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from skillsim import cohort, compare, jobs, mentors, plots, scenario, trainee
+from skillsim import cohort, compare, jobs, mentors, plots, scenario, scoring, trainee
 from skillsim.config import SkillsimError
 from skillsim.jobs import Backend, JobFailed, SweepInterrupted, run_jobs
 from skillsim.journal import Journal
@@ -154,7 +154,7 @@ def hands_user(weights: str, user: int, dominant: trainee.HandProfile, trials: i
     """Fig. 6(a) for one user of dominant hand ``dominant``: per trial, SkillNet's
     (``weights``) P(expert) of the right and the left hand (mean over the trial's 20 s
     windows)."""
-    model = compare.skillnet(weights)
+    model = scoring.skillnet(weights)
     pairs = []
     for trial in range(trials):
         seed = 1000 * user + trial
@@ -195,7 +195,7 @@ def hands_experiment(config: ReproduceConfig, backend: Backend | None = None) ->
 
 def transfer_job(weights: str, windows: list, method: str, mentor: str | None) -> list[dict]:
     """:func:`transfer_rows` with SkillNet from ``weights`` ("" = shipped)."""
-    return transfer_rows(compare.skillnet(weights), windows, method, mentor)
+    return transfer_rows(scoring.skillnet(weights), windows, method, mentor)
 
 
 def window_jobs(config: ReproduceConfig) -> dict[str, tuple]:

@@ -7,6 +7,12 @@ hand parameters. All lengths in the files are in metres, times in seconds.
 The target is a point moving along the path: open paths are traced back and forth, each lap
 with a minimum-jerk time law (rest at both ends); closed paths loop at constant speed after a
 minimum-jerk ramp from rest. Speed is uniform in arc length.
+
+A scenario is *paced* (``pace = "paced"``, the default: the target moves on the file's clock)
+or *self-paced* (``pace = "self"``): the trainee chooses its lap time (``skillsim.pace``) and
+the target rests at the path's end after the last lap; a self-paced closed path makes all its
+laps as one minimum-jerk movement (rest at both ends). ``width_m`` is the path's width, the
+tolerance a self-paced trainee keeps to.
 """
 
 from __future__ import annotations
@@ -219,11 +225,15 @@ def check_duration(value: float, key: str = "duration_s") -> float:
 
 @dataclasses.dataclass(frozen=True)
 class Timing:
-    """How the target moves: trial length, number of laps, start ramp for closed paths."""
+    """How the target moves: trial length, number of laps, start ramp for closed paths; the
+    pace (``paced``: on this clock; ``self``: the trainee's, ``duration_s / laps`` its first
+    pilot lap) and the path's width (the tolerance a self-paced trainee keeps to)."""
 
     duration_s: float = 60.0
     laps: int = bounded(3, 1, MAX_REPEATS)
     ramp_s: float = 1.5
+    pace: Literal["paced", "self"] = "paced"
+    width_m: float = bounded(0.005, 0.0005, 0.05, "m")
 
     def __post_init__(self) -> None:
         check_duration(self.duration_s)
@@ -292,9 +302,43 @@ class Scenario:
         """Target points (N, 3) m at ``times`` (N,) s; defined for any t >= 0."""
         return self._arc_points(self._progress(np.asarray(times, dtype=float)))
 
+    @property
+    def self_paced(self) -> bool:
+        """Whether the trainee chooses the pace (``timing.pace == "self"``)."""
+        return self.timing.pace == "self"
+
+    @property
+    def end_point(self) -> np.ndarray:
+        """Where the target is when its last lap ends, (3,) m."""
+        return self.target(np.array([self.timing.duration_s]))[0]
+
+    def lap_length(self) -> float:
+        """Arc length of one lap of the placed path, m."""
+        points = self.path_points(PATH_POINTS)
+        return float(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=1)))
+
+    def retimed(self, lap_s: float) -> Scenario:
+        """This scenario with laps of ``lap_s`` s (the whole task ``laps`` x ``lap_s``)."""
+        timing = dataclasses.replace(
+            self.timing,
+            duration_s=self.timing.laps * lap_s,
+            ramp_s=min(self.timing.ramp_s, lap_s),
+        )
+        return dataclasses.replace(self, timing=timing)
+
+    def with_pace(self, pace: str) -> Scenario:
+        """This scenario with ``timing.pace`` set to ``pace`` ("paced" or "self")."""
+        require(pace in ("paced", "self"), "--pace", "paced or self", pace)
+        return dataclasses.replace(self, timing=dataclasses.replace(self.timing, pace=pace))
+
     def _progress(self, t: np.ndarray) -> np.ndarray:
         """Arc-length fraction travelled; open paths return a back-and-forth value in [0, 1]."""
         lap = self.timing.duration_s / self.timing.laps
+        if self.self_paced:  # the target rests at the end after the last lap
+            t = np.minimum(t, self.timing.duration_s)
+            if self.path.closed:
+                whole = np.clip(t / self.timing.duration_s, 0.0, 1.0)
+                return self.timing.laps * whole**3 * (10 - 15 * whole + 6 * whole**2)
         if self.path.closed:
             ramp = self.timing.ramp_s
             if ramp == 0:

@@ -101,6 +101,7 @@ def run_table(figures: dict[str, Any]) -> Table:
         ("tremor energy (8-12 Hz RMS)", f"{figures['tremor_energy']:.4f} mm"),
         ("noise energy (>=13 Hz RMS)", f"{figures['noise_energy']:.4f} mm"),
         ("approximate entropy", "n/a" if figures["apen"] is None else f"{figures['apen']:.3f}"),
+        *_objective_rows(figures),
         ("mean device force", f"{figures['mean_force_n']:.3f} N"),
         ("peak device force", f"{figures['peak_force_n']:.3f} N"),
         *(
@@ -116,6 +117,33 @@ def run_table(figures: dict[str, Any]) -> Table:
         ("wall time", f"{figures['wall_seconds']:.2f} s"),
         ("real-time factor", f"{figures['realtime_factor']:.0f}x"),
     ]
+    for name, value in rows:
+        table.add_row(name, value)
+    return table
+
+
+def _objective_rows(figures: dict[str, Any]) -> list[tuple[str, str]]:
+    """The run table's rows of the SkillNet scores and objective measures it has."""
+    rows = []
+    for key, label, fmt in (
+        ("expert_prob", "SkillNet P(expert)", "{:.3f}"),
+        ("expert_logit", "SkillNet log-odds (expert)", "{:+.2f}"),
+        ("skill_score", "skill score (0 novice, 1 expert)", "{:.3f}"),
+        ("economy_of_motion", "economy of motion (tip / target path)", "{:.3f}"),
+        ("sparc", "SPARC (per lap)", "{:.3f}"),
+        ("lag_ms", "along-track lag", "{:.0f} ms"),
+        ("task_time_s", "task time", "{:.1f} s"),
+    ):
+        if figures.get(key) is not None:
+            rows.append((label, fmt.format(figures[key])))
+    return rows
+
+
+def rows_table(title: str, rows: list[tuple[str, str]]) -> Table:
+    """A two-column table of (measure, value) ``rows``."""
+    table = Table(title=title)
+    table.add_column("measure")
+    table.add_column("value", justify="right")
     for name, value in rows:
         table.add_row(name, value)
     return table
@@ -140,15 +168,22 @@ def accuracy_table(rows: list[tuple[str, dict[str, Any]]], reference: bool) -> T
 
 
 def assessment_table(result: dict[str, Any], source: str) -> Table:
-    """The expert probability of every window and overall (``skillsim assess``)."""
+    """The expert probability (and its log-odds) of every window and overall (``skillsim
+    assess``)."""
     table = Table(title=f"SkillNet assessment · {source}")
-    for column in ("window", "from (s)", "to (s)", "expert probability"):
+    for column in ("window", "from (s)", "to (s)", "expert probability", "log-odds"):
         table.add_column(column, justify="right")
     for k, row in enumerate(result["windows"]):
         table.add_row(
-            str(k + 1), f"{row['start_s']:.1f}", f"{row['end_s']:.1f}", f"{row['expert_prob']:.3f}"
+            str(k + 1),
+            f"{row['start_s']:.1f}",
+            f"{row['end_s']:.1f}",
+            f"{row['expert_prob']:.3f}",
+            f"{row['expert_logit']:+.2f}",
         )
-    table.add_row("overall", "", "", f"{result['expert_prob']:.3f}")
+    table.add_row(
+        "overall", "", "", f"{result['expert_prob']:.3f}", f"{result['expert_logit']:+.2f}"
+    )
     return table
 
 

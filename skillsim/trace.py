@@ -14,6 +14,8 @@ if TYPE_CHECKING:
     from skillsim.session import SessionConfig
 
 MIN_SPECTRAL_SAMPLES = 30
+#: the objective measures need at least this many samples (the lag search's +-1 s margins)
+MIN_LAG_SAMPLES = 90
 
 
 @dataclasses.dataclass
@@ -108,4 +110,31 @@ def summary(trace: Trace) -> dict[str, Any]:
         "mean_novice_prob": mean_novice_prob,
         "mean_eps": mean_novice_prob,  # the 0.1 name, kept for one release
         "max_deviation_mm": 1e3 * float(trace.deviation[guided].max()) if guided.any() else None,
+        **objective(trace),
     }
+
+
+def objective(trace: Trace) -> dict[str, float | None]:
+    """The objective measures of motion (``skillsim.metrics``): ``economy_of_motion`` (tip
+    path over target path, low-passed below the tremor band), ``sparc`` (smoothness per lap,
+    the same low-pass), ``lag_ms`` (the along-track delay that best aligns tip and target,
+    ms; positive: the tip lags) and ``task_time_s`` (a self-paced trial: when the tip comes
+    within half the path's width of the path's end, s; None if paced or never). None where
+    the trace is too short (``MIN_LAG_SAMPLES``) or the target does not move."""
+    cfg, rate = trace.config, trace.rate_hz
+    task = cfg.scenario
+    figures: dict[str, float | None] = dict.fromkeys(
+        ("economy_of_motion", "sparc", "lag_ms", "task_time_s")
+    )
+    if task.self_paced:
+        last_lap = task.timing.duration_s * (1 - 0.5 / task.timing.laps)
+        figures["task_time_s"] = metrics.arrival_time(
+            trace.measured, task.end_point, task.timing.width_m / 2, rate, last_lap
+        )
+    if len(trace.time) < MIN_LAG_SAMPLES or metrics.path_length(trace.target) <= 0:
+        return figures
+    figures["economy_of_motion"] = metrics.economy_of_motion(trace.measured, trace.target, rate)
+    lap = round(task.timing.duration_s / task.timing.laps * rate)
+    figures["sparc"] = metrics.movement_sparc(trace.measured, rate, lap)
+    figures["lag_ms"] = 1e3 * metrics.along_track_lag(trace.measured, trace.target, rate)
+    return figures

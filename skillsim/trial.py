@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from skillsim import interrupts, outputs
+from skillsim import interrupts, outputs, scoring
 from skillsim.config import ConfigError
 from skillsim.outputs import write_json
 from skillsim.scenario import Scenario
@@ -57,9 +57,11 @@ class Outcome:
 
     @functools.cached_property
     def figures(self) -> dict[str, Any]:
-        """The summary figures, with ``diverged``, ``interrupted`` and the stop's ``message``."""
+        """The summary figures with SkillNet's and the graded score's assessment
+        (``skillsim.scoring``), ``diverged``, ``interrupted`` and the stop's ``message``."""
         return {
             **summary(self.trace),
+            **scoring.assess(self.trace, self.trace.config.guidance_config.weights),
             "diverged": isinstance(self.stop, SimulationDiverged),
             "interrupted": isinstance(self.stop, RunInterrupted),
             "message": None if self.stop is None else str(self.stop),

@@ -392,6 +392,7 @@ def run(
                 "figures": figures,
                 "learners": protocol.population.learners,
                 "failed_courses": sum(len(f["learners"]) for f in summary["failed"]),
+                "measures": summary["measures"],
             }
         )
         written += [*files, figure]
@@ -467,7 +468,40 @@ def markdown(results: list[dict[str, Any]], learners: int | None, scale: float) 
             f"![{r['experiment']}]({r['experiment']}/validation.png)",
             "",
         ]
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines + _measure_lines(results)) + "\n"
+
+
+def _measure_lines(results: list[dict[str, Any]]) -> list[str]:
+    """How each measure tracks the learners' true state in each experiment's unguided trials
+    (``course.tracking``): Pearson r with the true learnable skill, then with the tracking
+    RMSE."""
+    keys = list(course.LEARNING_MEASURES)
+    rows = []
+    for r in results:
+        cells = []
+        for key in keys:
+            entry = r.get("measures", {}).get(key)
+            if not entry or entry["r_true_skill"] is None:
+                cells.append("n/a")
+            else:
+                rmse = entry["r_tracking_rmse"]
+                cells.append(
+                    f"{entry['r_true_skill']:+.2f} / " + ("n/a" if rmse is None else f"{rmse:+.2f}")
+                )
+        rows.append(f"| {r['experiment']} | " + " | ".join(cells) + " |")
+    return [
+        "## How each measure tracks the learner's true state",
+        "",
+        "Over each experiment's unguided trials: Pearson r with the learner's true learnable "
+        "skill (`true_skill`: its hand's learnable traits, 1 expert, 0 novice) / with its "
+        "tracking RMSE. A measure that follows learning has r > 0 with skill and r < 0 with "
+        "the error (economy of motion, lag and task time the other way round).",
+        "",
+        "| experiment | " + " | ".join(keys) + " |",
+        "|---|" + "---|" * len(keys),
+        *rows,
+        "",
+    ]
 
 
 def write(

@@ -126,3 +126,82 @@ def test_lowpass_is_zero_phase_and_removes_the_tremor_band():
     matched, cutoff = metrics.lowpass_at_deviation(shaky, 30.0, 1e-4)
     assert metrics.deviation(matched, shaky)[0] == pytest.approx(1e-4, rel=1e-3)
     assert 0.1 < cutoff < 15.0
+
+
+# --- objective measures of motion (issue 21) ------------------------------------------------
+
+
+def test_economy_of_motion_is_one_on_the_target_and_the_arc_ratio_of_a_known_wiggle():
+    rate, v, amp, freq = 30.0, 0.02, 0.006, 0.5
+    t = np.arange(0, 20, 1 / rate)
+    target = np.stack([v * t, 0 * t, 0 * t], axis=1)
+    assert metrics.economy_of_motion(target, target, rate) == pytest.approx(1.0, abs=1e-9)
+    wiggle = target + np.stack([0 * t, amp * np.sin(2 * np.pi * freq * t), 0 * t], axis=1)
+    dense = np.linspace(0, t[-1], 200001)
+    speed = np.hypot(v, 2 * np.pi * freq * amp * np.cos(2 * np.pi * freq * dense))
+    expected = np.trapezoid(speed, dense) / (v * t[-1])  # the arc length, integrated finely
+    assert expected > 1.1  # the wiggle wastes a tenth of the motion: a real test
+    got = metrics.economy_of_motion(wiggle, target, rate)
+    assert got == pytest.approx(expected, rel=2e-3)
+
+
+def test_economy_of_motion_ignores_tremor_above_the_cutoff():
+    rate = 30.0
+    t = np.arange(0, 20, 1 / rate)
+    target = np.stack([0.02 * t, 0 * t, 0 * t], axis=1)
+    tremor = target + 5e-4 * np.stack([0 * t, np.sin(2 * np.pi * 10 * t), 0 * t], axis=1)
+    assert metrics.path_length(tremor) > 1.3 * metrics.path_length(target)  # raw: inflated
+    assert metrics.economy_of_motion(tremor, target, rate) == pytest.approx(1.0, abs=2e-3)
+
+
+def test_sparc_of_a_gaussian_speed_profile_is_its_spectral_arc_length():
+    from scipy import integrate, special
+
+    rate, sigma = 100.0, 0.3
+    t = np.arange(-3, 3, 1 / rate)
+    along = 0.05 * (1 + special.erf(t / (sigma * np.sqrt(2)))) / 2  # speed: a Gaussian pulse
+    x = np.stack([along, 0 * t, 0 * t], axis=1)
+    # |V(f)| / V(0) = exp(-2 pi^2 sigma^2 f^2), cut where it falls to 0.05 (below 10 Hz)
+    cut = math.sqrt(math.log(20) / (2 * math.pi**2 * sigma**2))
+
+    def slope(f):
+        return -4 * math.pi**2 * sigma**2 * f * math.exp(-2 * math.pi**2 * sigma**2 * f**2)
+
+    arc, _ = integrate.quad(lambda f: math.sqrt((1 / cut) ** 2 + slope(f) ** 2), 0, cut)
+    assert metrics.sparc(x, rate) == pytest.approx(-arc, rel=5e-3)
+    assert metrics.movement_sparc(x, rate, len(x)) == pytest.approx(-arc, rel=5e-3)
+
+
+def test_movement_sparc_is_the_mean_over_laps_and_sees_submovements():
+    rate, lap = 30.0, 60
+    s = np.linspace(0, 1, lap)
+    reach = 0.1 * (10 * s**3 - 15 * s**4 + 6 * s**5)  # one minimum-jerk reach
+    smooth = np.stack(
+        [np.concatenate([reach, reach[::-1]]), np.zeros(2 * lap), np.zeros(2 * lap)], 1
+    )
+    one = metrics.movement_sparc(smooth[:lap], rate, lap)
+    # the low-pass runs over the whole trace before it is cut: the laps agree to its edges
+    assert metrics.movement_sparc(smooth, rate, lap) == pytest.approx(one, rel=1e-4)
+    rng = np.random.default_rng(0)
+    jerky = smooth + metrics.lowpass(rng.normal(0, 2e-3, smooth.shape), rate, 3.0)
+    assert metrics.movement_sparc(jerky, rate, lap) < one - 0.1
+
+
+@pytest.mark.parametrize("delay_s", [0.123, -0.05, 0.0])
+def test_along_track_lag_finds_a_known_delay(delay_s):
+    rate = 30.0
+    t = np.arange(0, 20, 1 / rate)
+
+    def path(times):
+        return np.stack(
+            [0.05 * np.sin(0.7 * times), 0.03 * np.sin(1.3 * times + 0.4), 0 * times], 1
+        )
+
+    lag = metrics.along_track_lag(path(t - delay_s), path(t), rate)
+    assert lag == pytest.approx(delay_s, abs=1.5e-3)
+
+
+def test_arrival_time_is_the_first_sample_within_the_radius_after_the_start():
+    x = np.stack([np.linspace(0, 1, 31), np.zeros(31), np.zeros(31)], 1)  # 1 m in 1 s
+    assert metrics.arrival_time(x, np.array([1.0, 0, 0]), 0.1, 30.0, 0.0) == pytest.approx(0.9)
+    assert metrics.arrival_time(x, np.array([0.0, 0, 0]), 0.01, 30.0, 0.5) is None

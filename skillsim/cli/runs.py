@@ -27,6 +27,7 @@ from skillsim.cli.base import (
 from skillsim.config import SkillsimError, to_dict
 from skillsim.guidance import check_inputs, guidance_overrides
 from skillsim.outputs import check_outputs, write_json
+from skillsim.pace import self_paced
 from skillsim.policy import GUIDANCE, GuidanceConfig
 from skillsim.scenario import MAX_DURATION_S
 from skillsim.session import Session, SessionConfig, config_dict, trial_config
@@ -51,6 +52,13 @@ from skillsim.transfer import PaperTransferConfig, SkillTransferConfig
 @option("--damping", type=float, help="B of the skill, damping and canceller policies, N s/m [40].")
 @weights_option
 @duration_option(f"Simulated seconds, 1 to {MAX_DURATION_S:g} [default: the scenario's].")
+@option(
+    "--pace",
+    type=click.Choice(["paced", "self"]),
+    help="paced: the target moves on the scenario's clock; self: the trainee chooses its "
+    "speed by its speed-accuracy trade-off and the task time is measured "
+    "[default: the scenario's].",
+)
 @seed_option
 @option("--record", type=PATH, help="Write a Rerun recording (.rrd).")
 @json_option("Write the figures as JSON")
@@ -77,6 +85,7 @@ def run(
     damping: float | None,
     weights: Path | None,
     duration: float | None,
+    pace: str | None,
     seed: int,
     record: Path | None,
     json_path: Path | None,
@@ -88,12 +97,21 @@ def run(
     NAME.config.json beside the recording. A diverged or interrupted run (Ctrl-C, SIGTERM)
     writes what was asked for of the samples before it, marked "diverged" or "interrupted"."""
     task = scenario_mod.load(scenario)
+    if pace is not None:
+        task = task.with_pace(pace)
+    if task.self_paced and duration is not None:
+        raise SkillsimError(
+            "--duration: a self-paced trial lasts as long as the trainee takes; leave "
+            "--duration out, or give --pace paced"
+        )
     profile = hand_overrides(task.hand(PROFILES[hand]), hand_flags, hand_params)
     guides = guidance_overrides(mentor, stiffness, damping, weights)
     with flags("mentor", "weights"):
         check_inputs(guides)
     config = SessionConfig(task, hand, profile, guidance=guidance, guidance_config=guides)
     config = dataclasses.replace(config, seed=seed, duration_s=duration)
+    if task.self_paced:
+        config, _ = self_paced(config)  # two short pilot runs find the trainee's pace
     session = Session(config)  # builds the policy: its weights, mentor, user code
     if spawn and record is None:
         record = Path(tempfile.mkdtemp(prefix="skillsim-")) / "run.rrd"

@@ -53,7 +53,29 @@ from skillsim.skillnet.checkpoint import load_checkpoint
     "--out",
     type=PATH,
     default=Path("skillnet-run"),
-    help="Folder for skillnet.safetensors and skillnet.json.",
+    help="Folder for skillnet.safetensors and skillnet.json (skill_score.* with --model score).",
+)
+@option(
+    "--model",
+    type=click.Choice(["skillnet", "score"]),
+    default="skillnet",
+    help="skillnet: the paper's expert/novice classifier; score: the graded skill score "
+    "(0 novice to 1 expert), trained on the graded cohort (synthetic data only).",
+)
+@option(
+    "--input",
+    "score_input",
+    type=click.Choice(["hand", "error", "both"]),
+    default="both",
+    help="--model score: what it sees, the tip (hand), the tip minus the target (error), or both.",
+)
+@option(
+    "--target",
+    "score_target",
+    type=click.Choice(["learnable", "all"]),
+    default="learnable",
+    help="--model score: the skill it learns, of the traits practice changes (learnable) "
+    "or of all traits.",
 )
 @seed_option
 @option("--epochs", type=click.IntRange(min=1, max=1000), help="Maximum epochs [default: 40].")
@@ -81,6 +103,9 @@ def train(
     data_spec: str,
     split: str,
     out: Path,
+    model: str,
+    score_input: str,
+    score_target: str,
     seed: int,
     epochs: int | None,
     subjects: int,
@@ -90,14 +115,48 @@ def train(
     report: bool,
     no_cache: bool,
 ) -> None:
-    """Train SkillNet and write a checkpoint with its JSON."""
+    """Train SkillNet (or the graded skill score) and write a checkpoint with its JSON."""
     from skillsim import cohort
+    from skillsim.skillnet import score
     from skillsim.skillnet import train as training
     from skillsim.skillnet.checkpoint import save_checkpoint
     from skillsim.skillnet.data import parse_columns, read_jigsaws
 
     check_folder(out)
     config = training.TrainConfig(seed=seed, **({"epochs": epochs} if epochs else {}))
+    command = "skillsim " + " ".join(sys.argv[1:])
+    if model == "score":
+        if data_spec != "synthetic":
+            raise SkillsimError("--model score: trains on the graded cohort; give --data synthetic")
+        graded = cohort.synthetic_sets(
+            seed, subjects, test_subjects, backend, not no_cache, terminal.progress, graded=True
+        )
+        test_cohort = cohort.synthetic_splits(seed, subjects, test_subjects)["test"]
+        label, count = "simulating expert/novice test cohort", cohort.n_trials(test_cohort)
+        with terminal.progress(label, "trials", count) as up:
+            labelled = cohort.generate(test_cohort, backend, lambda done, _: up(done), not no_cache)
+        skillnet_accuracy = training.evaluate(load_checkpoint()[0], labelled, config.stride)
+        run = score.train_held_out(
+            graded,
+            labelled,
+            cohort.trial_target,
+            score.ScoreConfig(input=score_input, target=score_target),
+            config,
+            terminal.progress,
+            skillnet_accuracy,
+        )
+        with interrupts.held():
+            weights, info = write_folder(
+                out,
+                lambda folder: list(
+                    save_checkpoint(
+                        run.model, folder / "skill_score", {**run.meta, "command": command}
+                    )
+                ),
+            )
+        terminal.stdout.print(terminal.rows_table("graded skill score, held out", run.rows))
+        terminal.stderr.print(f"checkpoint: {weights} (+ {info.name})")
+        return
     fit = training.fitter(config, terminal.progress)
     if data_spec == "synthetic":
         sets = cohort.synthetic_sets(
@@ -109,7 +168,7 @@ def train(
         run = training.train_folds(trials, split, data_spec, config, fit)
     else:
         raise SkillsimError(f"--data {data_spec!r}: expected 'synthetic' or 'jigsaws:PATH'")
-    meta = run.meta(config, "skillsim " + " ".join(sys.argv[1:]))
+    meta = run.meta(config, command)
     with interrupts.held():
         weights, info = write_folder(
             out, lambda folder: list(save_checkpoint(run.model, folder / "skillnet", meta))

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from skillsim.config import SkillsimError
-from skillsim.skillnet.model import EXPERT, NOVICE, SkillNet, expert_probability
+from skillsim.skillnet.model import EXPERT, NOVICE, SkillNet, expert_scores
 
 AXIS_PERMUTATIONS: tuple[tuple[int, int, int], ...] = tuple(itertools.permutations(range(3)))
 
@@ -43,7 +43,8 @@ class DataError(SkillsimError):
 
 @dataclasses.dataclass(frozen=True)
 class Trial:
-    """One recording: ``positions`` (T, 3) m at ``rate_hz``; ``label`` EXPERT or NOVICE."""
+    """One recording: ``positions`` (T, 3) m at ``rate_hz``; ``label`` EXPERT or NOVICE; a
+    graded subject's novice ``weights`` (learnable, fixed traits; ``skillsim.cohort``)."""
 
     positions: np.ndarray
     label: int
@@ -52,6 +53,7 @@ class Trial:
     name: str
     repetition: int = 1  # JIGSAWS supertrial (1-5); synthetic: trial index within the subject
     rate_hz: float = 30.0
+    weights: tuple[float, float] | None = None
 
 
 def check_positions(
@@ -355,16 +357,22 @@ def _all_numbers(line: str) -> bool:
 
 def assess(model: SkillNet, positions: np.ndarray, stride: int) -> dict[str, Any]:
     """SkillNet's expert probability of the windows of ``positions`` (T, 3) m that start every
-    ``stride`` samples: ``windows``, one row each (``start_s``, ``end_s``, ``expert_prob``),
-    and ``expert_prob``, their mean."""
+    ``stride`` samples, with its log-odds: ``windows``, one row each (``start_s``, ``end_s``,
+    ``expert_prob``, ``expert_logit``), and ``expert_prob`` and ``expert_logit``, their
+    means."""
     window, rate = model.config.window, model.config.rate_hz
-    probs = expert_probability(model, sliding_windows(positions, window, stride))
+    probs, logits = expert_scores(model, sliding_windows(positions, window, stride))
     rows = [
         {
             "start_s": k * stride / rate,
             "end_s": (k * stride + window) / rate,
             "expert_prob": float(p),
+            "expert_logit": float(z),
         }
-        for k, p in enumerate(probs)
+        for k, (p, z) in enumerate(zip(probs, logits, strict=True))
     ]
-    return {"expert_prob": float(np.mean(probs)), "windows": rows}
+    return {
+        "expert_prob": float(np.mean(probs)),
+        "expert_logit": float(np.mean(logits)),
+        "windows": rows,
+    }

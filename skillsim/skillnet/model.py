@@ -185,12 +185,25 @@ def rowwise_expert_prob(model: SkillNet, x: torch.Tensor) -> torch.Tensor:
 
 def expert_probability(model: SkillNet, x: np.ndarray, batch: int = 512) -> np.ndarray:
     """P(expert) (W,) of windows ``x`` (W, 3, N) in m, in eval mode."""
+    return expert_scores(model, x, batch)[0]
+
+
+def expert_scores(
+    model: SkillNet, x: np.ndarray, batch: int = 512
+) -> tuple[np.ndarray, np.ndarray]:
+    """P(expert) and its log-odds ln(P / (1 - P)) = z_expert - z_novice (W,) each, of
+    windows ``x`` (W, 3, N) in m, from one eval-mode pass. The log-odds keep telling windows
+    apart where P is flat near 0 or 1."""
     model.eval()
-    out = []
+    probs, logits = [], []
     with torch.no_grad():
         for start in range(0, len(x), batch):
             chunk = torch.as_tensor(
                 np.ascontiguousarray(x[start : start + batch]), dtype=torch.float32
             )
-            out.append(model(chunk).expert_prob.numpy())
-    return np.concatenate(out) if out else np.zeros(0)
+            out = model(chunk)
+            probs.append(out.expert_prob.numpy())
+            logits.append((out.logits[:, EXPERT] - out.logits[:, 1 - EXPERT]).numpy())
+    if not probs:
+        return np.zeros(0), np.zeros(0)
+    return np.concatenate(probs), np.concatenate(logits)

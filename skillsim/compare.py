@@ -53,6 +53,9 @@ MEASURES = (
 #: log-odds, the graded skill score and the objective measures of motion
 SCORES = ("expert_logit", "skill_score")
 OBJECTIVE = ("economy_of_motion", "sparc", "lag_ms", "task_time_s")
+#: the summary table's measures: ``MEASURES`` with SkillNet's log-odds beside its P(expert)
+#: and the graded score after them (a paced comparison has no task time)
+SUMMARY = (*MEASURES[:6], "expert_logit", "skill_score", *MEASURES[6:], *OBJECTIVE[:3])
 LABELS = {
     "tracking_rmse_mm": "tracking RMSE (mm)",
     "path_rmse_mm": "path RMSE (mm)",
@@ -300,11 +303,11 @@ def markdown(rows: list[dict[str, Any]], config: CompareConfig) -> str:
             if failed
             else []
         ),
-        "| policy | hand | runs | diverged | " + " | ".join(LABELS[m] for m in MEASURES) + " |",
-        "|---|---|---|---|" + "---|" * len(MEASURES),
+        "| policy | hand | runs | diverged | " + " | ".join(LABELS[m] for m in SUMMARY) + " |",
+        "|---|---|---|---|" + "---|" * len(SUMMARY),
     ]
-    for (policy, hand), entry in table(rows).items():
-        cells = [f"{m:.4g} ± {s:.2g}" for m, s in (entry[k] for k in MEASURES)]
+    for (policy, hand), entry in table(rows, measures=SUMMARY).items():
+        cells = [f"{m:.4g} ± {s:.2g}" for m, s in (entry[k] for k in SUMMARY)]
         lines.append(
             f"| {policy} | {hand} | {entry['runs']} | {entry['diverged']} | "
             + " | ".join(cells)

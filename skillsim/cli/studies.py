@@ -252,9 +252,10 @@ def compare_command(
         check_folder(out)
     with terminal.progress("comparing", "runs", len(policies) * len(hands) * seeds) as update:
         rows, written = compare.sweep(config, out, backend, resume, lambda done, _: update(done))
-    labels = {measure: compare.LABELS[measure] for measure in compare.MEASURES}
+    labels = {measure: compare.LABELS[measure] for measure in compare.SUMMARY}
     title = f"{scenario} · {{}} hand · {seeds} paired seeds · mean ± std".format
-    for table in terminal.compare_tables(compare.table(rows), labels, policies, hands, title):
+    summary = compare.table(rows, measures=compare.SUMMARY)
+    for table in terminal.compare_tables(summary, labels, policies, hands, title):
         terminal.stdout.print(table)
     failed = [r for r in rows if r["status"] == "failed"]
     if failed:

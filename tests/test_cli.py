@@ -17,6 +17,8 @@ from tests.conftest import entity_rows, run_cli, strict_json
 JSON_KEYS = {
     "scenario", "hand", "guidance", "seed", "sim_seconds", "wall_seconds", "realtime_factor",
     "tracking_rmse_mm", "tremor_energy", "noise_energy", "apen", "mean_force_n", "peak_force_n",
+    "expert_prob", "expert_logit", "skill_score", "economy_of_motion", "sparc", "lag_ms",
+    "task_time_s",
 }  # fmt: skip
 
 

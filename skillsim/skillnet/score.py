@@ -37,6 +37,7 @@ from skillsim.skillnet import threads
 from skillsim.skillnet.data import AXIS_PERMUTATIONS, DataError, Trial, sliding_windows
 from skillsim.skillnet.model import EXPERT, _block, fft_block
 from skillsim.skillnet.threads import limited
+from skillsim.skillnet.train import EarlyStopping, TrainConfig
 
 INPUTS = ("hand", "error", "both")
 TARGETS = ("learnable", "all")
@@ -206,12 +207,12 @@ def train(
     fit: ScoreWindows,
     val: ScoreWindows,
     config: ScoreConfig,
-    train_config: Any,
+    train_config: TrainConfig,
     tracker: Tracker = untracked,
 ) -> tuple[ScoreNet, ScoreHistory]:
     """Train a :class:`ScoreNet` on ``fit``, early-stopped on ``val`` (disjoint subjects),
-    with ``train_config`` (a :class:`skillsim.skillnet.train.TrainConfig`: epochs, batch,
-    learning rate, weight decay, patience, seed, threads)."""
+    with ``train_config`` (SkillNet's: epochs, batch, learning rate, weight decay, patience,
+    seed, threads; its ``stride`` and ``rotations`` do not apply)."""
     if set(fit.subjects) & set(val.subjects):
         raise DataError("subjects on both sides of the split")
     tc = train_config
@@ -222,7 +223,7 @@ def train(
         optimiser = torch.optim.AdamW(
             model.parameters(), lr=tc.learning_rate, weight_decay=tc.weight_decay
         )
-        history, best, best_loss, waited = ScoreHistory(), None, np.inf, 0
+        history, stopping = ScoreHistory(), EarlyStopping(tc.patience)
         val_x, val_y = torch.as_tensor(val.x), torch.as_tensor(val.y)
         for epoch in range(1, tc.epochs + 1):
             history.train_loss.append(_epoch(model, optimiser, fit, rng, tc.batch_size))
@@ -231,19 +232,12 @@ def train(
                 logits = torch.cat([model(val_x[k : k + 512]) for k in range(0, len(val_x), 512)])
                 val_loss = float(nn.functional.binary_cross_entropy_with_logits(logits, val_y))
             history.val_loss.append(val_loss)
-            if val_loss < best_loss - 1e-6:
-                best_loss, waited, history.best_epoch = val_loss, 0, epoch
-                best = {k: v.detach().clone() for k, v in model.state_dict().items()}
-            else:
-                waited += 1
+            stop = stopping.update(model, epoch, val_loss)
             up(epoch, f"val loss {val_loss:.4f}")
-            if waited >= tc.patience:
+            if stop:
                 history.stopped_early = True
                 break
-    if best is None:
-        raise DataError("the validation loss was never finite: check the data for bad values")
-    model.load_state_dict(best)
-    model.eval()
+    history.best_epoch = stopping.restore(model)
     return model, history
 
 
@@ -327,7 +321,7 @@ def train_held_out(
     labelled_test: Sequence[Trial],
     targets: Callable[[Trial], np.ndarray],
     config: ScoreConfig,
-    train_config: Any,
+    train_config: TrainConfig,
     tracker: Tracker = untracked,
     skillnet_accuracy: dict[str, float] | None = None,
 ) -> ScoreRun:

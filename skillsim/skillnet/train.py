@@ -244,7 +244,7 @@ def _train(
         model.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay
     )
     loss_fn = nn.CrossEntropyLoss()
-    history, best_state, best_loss, waited = History(), None, np.inf, 0
+    history, stopping = History(), EarlyStopping(config.patience)
     val_x = torch.as_tensor(val.x)
     val_y = torch.as_tensor(val.y, dtype=torch.long)
     for epoch in range(1, config.epochs + 1):
@@ -253,25 +253,48 @@ def _train(
         history.train_loss.append(train_loss)
         history.val_loss.append(val_loss)
         history.val_window_accuracy.append(val_acc)
-        if val_loss < best_loss - 1e-6:
-            best_loss, waited, history.best_epoch = val_loss, 0, epoch
-            best_state = {k: v.detach().clone() for k, v in model.state_dict().items()}
-        else:
-            waited += 1
+        stop = stopping.update(model, epoch, val_loss)
         if progress is not None:
             progress(
                 epoch,
                 config.epochs,
                 {"train_loss": train_loss, "val_loss": val_loss, "val_accuracy": val_acc},
             )
-        if waited >= config.patience:
+        if stop:
             history.stopped_early = True
             break
-    if best_state is None:
-        raise DataError("the validation loss was never finite: check the data for bad values")
-    model.load_state_dict(best_state)
-    model.eval()
+    history.best_epoch = stopping.restore(model)
     return model, history
+
+
+@dataclasses.dataclass
+class EarlyStopping:
+    """Early stopping on a validation loss: keeps the weights of the epoch with the lowest
+    loss (better by more than 1e-6) and says when ``patience`` epochs passed without one."""
+
+    patience: int
+    best_loss: float = np.inf
+    best_epoch: int = 0
+    waited: int = 0
+    state: dict[str, torch.Tensor] | None = None
+
+    def update(self, model: nn.Module, epoch: int, val_loss: float) -> bool:
+        """Record ``epoch``'s ``val_loss`` (keeping ``model``'s weights if it is the best);
+        True when training should stop."""
+        if val_loss < self.best_loss - 1e-6:
+            self.best_loss, self.waited, self.best_epoch = val_loss, 0, epoch
+            self.state = {k: v.detach().clone() for k, v in model.state_dict().items()}
+        else:
+            self.waited += 1
+        return self.waited >= self.patience
+
+    def restore(self, model: nn.Module) -> int:
+        """Load the best epoch's weights into ``model`` (eval mode); returns that epoch."""
+        if self.state is None:
+            raise DataError("the validation loss was never finite: check the data for bad values")
+        model.load_state_dict(self.state)
+        model.eval()
+        return self.best_epoch
 
 
 #: how a run trains one model: ``fit(fit_trials, validation_trials, label, disjoint_by)``

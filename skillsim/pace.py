@@ -15,10 +15,13 @@ What sets its speed is its own speed-accuracy trade-off:
 
 The trainee finds its trade-off as people do, by trying: two pilot runs of the hand as it is
 (a learner with its current internal model, not learning), unguided, at the scenario's lap
-time and at half of it (at least ``PILOT_S`` each), give e at two speeds; the line through
-them gives sigma and c. The lap time that follows is kept within ``LAP_LIMITS`` of the
-scenario's and the target's speed limit; the trial lasts the laps plus ``HOLD_S`` for the tip
-to arrive, and its ``task_time_s`` is when the tip comes within W/2 of the path's end.
+time and at a third of it, give e at two speeds; the line through them gives sigma and c.
+Both pilots last the same whole number of laps' time (at least ``PILOT_S``) with the same
+seed, so the hand's random motion is the same in both and their difference is the speed's
+(common random numbers). The lap time that follows is kept within ``LAP_LIMITS`` of the
+scenario's (a hand that cannot keep within W even at rest takes the slowest) and under the
+target's speed limit; the trial lasts the laps plus ``HOLD_S`` for the tip to arrive, and its
+``task_time_s`` is when the tip comes within W/2 of the path's end.
 
 So task time is a figure of the hand: a shakier or laggier hand moves more slowly, and a
 learner whose variability and lag fall with practice speeds up. Parameters: the share W/4 and
@@ -40,12 +43,13 @@ from skillsim.session import Session, SessionConfig, TrialLearner
 
 #: the RMS distance from the path a self-paced trainee keeps to, as a share of the width W
 ACCURACY_SHARE = 0.25
-#: the pilots' lap times, as multiples of the scenario's lap
-PILOT_LAPS = (1.0, 1.0 / 3.0)
-#: each pilot lasts at least this long (whole laps), s
-PILOT_S = 10.0
-#: the chosen lap time stays within these multiples of the scenario's lap
-LAP_LIMITS = (0.1, 10.0)
+#: the pilots' lap times, as the scenario's lap divided by these
+PILOT_SPEEDUPS = (1, 3)
+#: each pilot lasts at least this long (whole laps of the slower pilot), s
+PILOT_S = 20.0
+#: the chosen lap time stays within these multiples of the scenario's lap (an assumption:
+#: a hand that cannot keep within the width at rest traces at half the paced speed)
+LAP_LIMITS = (0.1, 2.0)
 #: time after the target's last lap for the tip to arrive, s
 HOLD_S = 2.0
 
@@ -78,11 +82,12 @@ class Pace:
     lap_s: float
 
 
-def pilot_error(config: SessionConfig, lap_s: float, seed: int, learner: Any = None) -> float:
+def pilot_error(
+    config: SessionConfig, lap_s: float, laps: int, seed: int, learner: Any = None
+) -> float:
     """RMS distance (m) of the tip from the path in an unguided run of ``config``'s hand on its
-    scenario with laps of ``lap_s`` s, for at least ``PILOT_S`` (whole laps)."""
+    scenario: ``laps`` laps of ``lap_s`` s."""
     task = config.scenario
-    laps = max(1, math.ceil(PILOT_S / lap_s - 1e-9))
     pilot_task = dataclasses.replace(
         task, timing=dataclasses.replace(task.timing, laps=laps, pace="self")
     ).retimed(lap_s)
@@ -106,11 +111,12 @@ def choose(config: SessionConfig, learner: Any = None) -> Pace:
     task = config.scenario
     lap = task.timing.duration_s / task.timing.laps
     length = task.lap_length()
-    seeds = np.random.SeedSequence([config.seed, 7]).generate_state(len(PILOT_LAPS))
-    laps = [lap * share for share in PILOT_LAPS]
+    seed = int(np.random.SeedSequence([config.seed, 7]).generate_state(1)[0])
+    slow_laps = max(1, math.ceil(PILOT_S / lap - 1e-9))
+    laps = [lap / speedup for speedup in PILOT_SPEEDUPS]
     errors = [
-        pilot_error(config, lap_s, int(seed), learner)
-        for lap_s, seed in zip(laps, seeds, strict=True)
+        pilot_error(config, lap / speedup, slow_laps * speedup, seed, learner)
+        for speedup in PILOT_SPEEDUPS
     ]
     speeds = [length / lap_s for lap_s in laps]
     slope = (errors[1] - errors[0]) / (speeds[1] - speeds[0])

@@ -37,7 +37,7 @@ def test_error_grows_with_speed_and_a_novice_chooses_a_slower_lap_than_an_expert
     # the chosen speed keeps the error line at a quarter of the path's width
     for chosen in paces.values():
         line = chosen.sigma_m + chosen.slope_s * chosen.speed_m_s
-        limited = chosen.lap_s in (pytest.approx(2.0), pytest.approx(200.0))
+        limited = chosen.lap_s in (pytest.approx(2.0), pytest.approx(40.0))
         assert limited or line == pytest.approx(task.timing.width_m / 4, rel=1e-6)
 
 

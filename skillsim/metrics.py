@@ -306,7 +306,7 @@ def along_track_lag(
     coarse = np.arange(-max_lag_s, max_lag_s + 1e-9, 0.01)
     best = coarse[int(np.argmin(cost(coarse)))]
     fine = np.arange(best - 0.01, best + 0.01 + 1e-9, 0.001)
-    return float(fine[int(np.argmin(cost(fine)))])
+    return round(float(fine[int(np.argmin(cost(fine)))]), 6)  # the 1 ms grid, without its ulps
 
 
 def arrival_time(

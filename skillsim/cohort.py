@@ -27,7 +27,8 @@ takes the geometric mean of the two medians and the mean of the two means, with 
 spreads.
 
 ``graded`` subjects span the continuum between the classes, for the graded skill score
-(``skillsim.skillnet.score``): each draws two novice weights uniform in [0, 1], one for the
+(``skillsim.skillnet.score``): each draws two novice weights uniform in [0, 1] (uniform and
+independent: an assumption, so that the score sees every level of each), one for the
 traits practice changes (``LEARNABLE``: submovements, wander, the internal model's gain) and
 one for those it does not (``FIXED``: tremor, jitter, delay); each parameter's median (or
 mean) lies that far from the expert's toward the novice's (0: expert, 1: novice, on a log

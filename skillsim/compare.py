@@ -55,7 +55,21 @@ SCORES = ("expert_logit", "skill_score")
 OBJECTIVE = ("economy_of_motion", "sparc", "lag_ms", "task_time_s")
 #: the summary table's measures: ``MEASURES`` with SkillNet's log-odds beside its P(expert)
 #: and the graded score after them (a paced comparison has no task time)
-SUMMARY = (*MEASURES[:6], "expert_logit", "skill_score", *MEASURES[6:], *OBJECTIVE[:3])
+SUMMARY = (
+    "tracking_rmse_mm",
+    "path_rmse_mm",
+    "tremor_energy",
+    "noise_energy",
+    "apen",
+    "expert_prob",
+    "expert_logit",
+    "skill_score",
+    "mean_force_n",
+    "peak_force_n",
+    "economy_of_motion",
+    "sparc",
+    "lag_ms",
+)
 LABELS = {
     "tracking_rmse_mm": "tracking RMSE (mm)",
     "path_rmse_mm": "path RMSE (mm)",

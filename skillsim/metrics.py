@@ -243,7 +243,8 @@ def path_distance(x: np.ndarray, path: np.ndarray, chunk: int = 512) -> np.ndarr
 
 
 #: positions are low-passed below the tremor band (8-12 Hz) before economy of motion and
-#: SPARC: tremor does not learn, and at 30 Hz its speed would dominate both, Hz
+#: SPARC: tremor does not learn, and at 30 Hz its speed would dominate both, Hz (6 Hz: an
+#: assumption, below the band's lower edge with the filter's roll-off)
 SMOOTHING_CUTOFF_HZ = 6.0
 
 

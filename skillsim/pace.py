@@ -24,9 +24,20 @@ target's speed limit; the trial lasts the laps plus ``HOLD_S`` for the tip to ar
 ``task_time_s`` is when the tip comes within W/2 of the path's end.
 
 So task time is a figure of the hand: a shakier or laggier hand moves more slowly, and a
-learner whose variability and lag fall with practice speeds up. Parameters: the share W/4 and
-the pilots are assumptions (the form of the law is Schmidt's; the steering law's time
-constant is not taken from people but from the simulated hand).
+learner whose variability and lag fall with practice speeds up. Parameters (the form of the
+law is Schmidt's; the steering law's time constant is not taken from people but from the
+simulated hand):
+
+==================  ==============================  ==========
+parameter           value                           source
+==================  ==============================  ==========
+error kept          RMS W/4 (``ACCURACY_SHARE``)    assumption
+pilots              the paced lap and a third of    assumption
+                    it, 20 s each, one seed
+lap limits          0.1-2 x the scenario's lap      assumption
+W                   ``timing.width_m``, 5 mm        assumption
+hold after the end  2 s (``HOLD_S``)                assumption
+==================  ==============================  ==========
 """
 
 from __future__ import annotations

@@ -12,7 +12,8 @@ A scenario is *paced* (``pace = "paced"``, the default: the target moves on the 
 or *self-paced* (``pace = "self"``): the trainee chooses its lap time (``skillsim.pace``) and
 the target rests at the path's end after the last lap; a self-paced closed path makes all its
 laps as one minimum-jerk movement (rest at both ends). ``width_m`` is the path's width, the
-tolerance a self-paced trainee keeps to.
+tolerance a self-paced trainee keeps to (5 mm by default: an assumption, a drawn line's
+tolerance, not a published tunnel width).
 """
 
 from __future__ import annotations

@@ -119,7 +119,6 @@ def train(
     from skillsim import cohort
     from skillsim.skillnet import score
     from skillsim.skillnet import train as training
-    from skillsim.skillnet.checkpoint import save_checkpoint
     from skillsim.skillnet.data import parse_columns, read_jigsaws
 
     check_folder(out)
@@ -128,32 +127,11 @@ def train(
     if model == "score":
         if data_spec != "synthetic":
             raise SkillsimError("--model score: trains on the graded cohort; give --data synthetic")
-        graded = cohort.synthetic_sets(
-            seed, subjects, test_subjects, backend, not no_cache, terminal.progress, graded=True
-        )
-        test_cohort = cohort.synthetic_splits(seed, subjects, test_subjects)["test"]
-        label, count = "simulating expert/novice test cohort", cohort.n_trials(test_cohort)
-        with terminal.progress(label, "trials", count) as up:
-            labelled = cohort.generate(test_cohort, backend, lambda done, _: up(done), not no_cache)
-        skillnet_accuracy = training.evaluate(load_checkpoint()[0], labelled, config.stride)
-        run = score.train_held_out(
-            graded,
-            labelled,
-            cohort.trial_target,
-            score.ScoreConfig(input=score_input, target=score_target),
-            config,
-            terminal.progress,
-            skillnet_accuracy,
-        )
-        with interrupts.held():
-            weights, info = write_folder(
-                out,
-                lambda folder: list(
-                    save_checkpoint(
-                        run.model, folder / "skill_score", {**run.meta, "command": command}
-                    )
-                ),
-            )
+        score_config = score.ScoreConfig(input=score_input, target=score_target)
+        sizes = (seed, subjects, test_subjects)
+        run = _train_score(score_config, config, sizes, backend, not no_cache)
+        meta = {**run.meta, "command": command}
+        weights, info = _write_checkpoint(out, run.model, "skill_score", meta)
         terminal.stdout.print(terminal.rows_table("graded skill score, held out", run.rows))
         terminal.stderr.print(f"checkpoint: {weights} (+ {info.name})")
         return
@@ -168,14 +146,41 @@ def train(
         run = training.train_folds(trials, split, data_spec, config, fit)
     else:
         raise SkillsimError(f"--data {data_spec!r}: expected 'synthetic' or 'jigsaws:PATH'")
-    meta = run.meta(config, command)
-    with interrupts.held():
-        weights, info = write_folder(
-            out, lambda folder: list(save_checkpoint(run.model, folder / "skillnet", meta))
-        )
+    weights, info = _write_checkpoint(out, run.model, "skillnet", run.meta(config, command))
     terminal.stdout.print(terminal.accuracy_table(run.rows, report))
     best = run.history.best_epoch
     terminal.stderr.print(f"checkpoint: {weights} (+ {info.name}); best epoch {best}")
+
+
+def _train_score(score_config, config, sizes: tuple[int, int, int], backend, use_cache: bool):
+    """The graded skill score trained on the graded cohorts of ``sizes`` (seed, subjects,
+    test subjects), measured on them and on the expert/novice test cohort beside SkillNet."""
+    from skillsim import cohort
+    from skillsim.skillnet import score
+    from skillsim.skillnet import train as training
+
+    graded = cohort.synthetic_sets(*sizes, backend, use_cache, terminal.progress, graded=True)
+    test_cohort = cohort.synthetic_splits(*sizes)["test"]
+    label, count = "simulating expert/novice test cohort", cohort.n_trials(test_cohort)
+    with terminal.progress(label, "trials", count) as up:
+        labelled = cohort.generate(test_cohort, backend, lambda done, _: up(done), use_cache)
+    skillnet_accuracy = training.evaluate(load_checkpoint()[0], labelled, config.stride)
+    return score.train_held_out(
+        graded, labelled, cohort.trial_target, score_config, config, terminal.progress,
+        skillnet_accuracy,
+    )  # fmt: skip
+
+
+def _write_checkpoint(out: Path, model, stem: str, meta: dict[str, Any]) -> tuple[Path, Path]:
+    """Publish ``model``'s checkpoint ``stem``.safetensors and .json in ``out`` (Ctrl-C and
+    SIGTERM held until both are whole)."""
+    from skillsim.skillnet.checkpoint import save_checkpoint
+
+    with interrupts.held():
+        weights, info = write_folder(
+            out, lambda folder: list(save_checkpoint(model, folder / stem, meta))
+        )
+    return weights, info
 
 
 @cli.command()

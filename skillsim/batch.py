@@ -5,9 +5,12 @@ seeds and policies, one time base) sample by sample:
 
 * the skill transfers that the policies need at a sample run in one call per transfer
   method (``Transfer.guide_batch``; SkillNet judges each window as it would alone);
-* the sample period of every guided trial is stepped together: the encoder, its velocity
-  filter, the impedance law, the force saturation and tau = J^T F are numpy over (N, 3)
-  (servo-rate policies add their force trial by trial); MuJoCo steps each trial's own data;
+* on the compiled kernels (``skillsim.kernels``), each guided trial's sample period runs
+  compiled, as it does alone; a trial whose policy's servo-rate law has no compiled form,
+  and every trial on the Python path, is stepped together with the others like it: the
+  encoder, its velocity filter, the impedance law, the force saturation and tau = J^T F are
+  numpy over (N, 3) (servo-rate policies add their force trial by trial); MuJoCo steps each
+  trial's own data;
 * a trial without guidance in a period moves its hand alone (``Session.step_unguided``).
 
 Every trial gives the trace it gives alone, bit for bit: the same random draws in the same
@@ -168,13 +171,20 @@ def advance_together(
     error (a divergence, a user's policy's failure) or None. A built-in policy's error
     propagates."""
     errors: list[SimulationDiverged | None] = [None] * len(sessions)
-    guided: dict[int, np.ndarray] = {}  # session -> its hand's commands
+    guided: dict[int, np.ndarray] = {}  # session -> its hand's commands, servo in Python
+    compiled: set[int] = set()  # the guided sessions stepped alone on the compiled servo
     for k, (session, i, command) in enumerate(zip(sessions, indices, commands, strict=True)):
         hand = session.begin_period(i)
-        if session.guides(command):
+        if not session.guides(command):
+            session.step_unguided(hand)
+        elif (law := session.compiled_law()) is None:
             guided[k] = hand
         else:
-            session.step_unguided(hand)
+            compiled.add(k)
+            try:
+                session.step_compiled(i, command, hand, law)
+            except SimulationDiverged as exc:
+                errors[k] = exc
     if guided:
         stopped = _servo_together(
             [sessions[k] for k in guided],
@@ -187,7 +197,7 @@ def advance_together(
     for k, (session, i) in enumerate(zip(sessions, indices, strict=True)):
         if errors[k] is None:
             try:
-                session.end_period(i, k in guided)
+                session.end_period(i, k in guided or k in compiled)
             except SimulationDiverged as exc:
                 errors[k] = exc
     return errors

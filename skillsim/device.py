@@ -128,6 +128,9 @@ class Device:
         self.joint_dofs = tuple(model.joint(j).dofadr[0] for j in JOINTS)
         assert isinstance(self.motor_slice, slice), "the motors are declared one after the other"
         self.motor_ids = tuple(range(self.motor_slice.start, self.motor_slice.stop))
+        #: the same indices for the compiled servo (``skillsim.kernels.servo_period``): the
+        #: tip site, the motors' ctrl (3) and the joints' Jacobian columns (3)
+        self.wiring = np.array([self.tip_id, *self.motor_ids, *self.joint_dofs], dtype=np.int64)
 
     def __getstate__(self) -> dict[str, Any]:
         state = dict(self.__dict__)

@@ -25,11 +25,17 @@ NOISE_BAND_HZ = (13.0, np.inf)
 
 def detrend(x: np.ndarray) -> np.ndarray:
     """Remove the least-squares line along axis -2 of ``x`` (..., N, D)."""
-    n = x.shape[-2]
-    t = np.linspace(-1.0, 1.0, n)[:, None]
+    t, t_squares = _line(x.shape[-2])
     centred = x - x.mean(axis=-2, keepdims=True)
-    slope = np.sum(centred * t, axis=-2, keepdims=True) / np.sum(t * t)
+    slope = np.sum(centred * t, axis=-2, keepdims=True) / t_squares
     return centred - slope * t
+
+
+@functools.cache
+def _line(n: int) -> tuple[np.ndarray, np.floating]:
+    """The time axis t in [-1, 1] (n, 1) of :func:`detrend` and sum(t^2), built once."""
+    t = np.linspace(-1.0, 1.0, n)[:, None]
+    return t, np.sum(t * t)
 
 
 def band_rms(x: np.ndarray, rate_hz: float, band_hz: tuple[float, float]) -> np.ndarray | float:
@@ -46,14 +52,12 @@ def bands_rms(
     if x.ndim == 1:
         x = x[:, None]
     n = x.shape[-2]
-    window, freqs, weight, window_power = _taper(n, rate_hz)
+    window, _, _, window_power = _taper(n, rate_hz)
     spectrum = np.fft.rfft(detrend(x) * window, axis=-2)
     out = []
     for low, high in bands_hz:
-        in_band = (freqs >= low) & (freqs <= high)
-        power = np.sum(
-            weight[in_band, None] * np.abs(spectrum[..., in_band, :]) ** 2, axis=(-2, -1)
-        )
+        in_band, weight = _band(n, rate_hz, low, high)
+        power = np.sum(weight * np.abs(spectrum[..., in_band, :]) ** 2, axis=(-2, -1))
         rms = np.sqrt(power / (n * window_power))
         out.append(float(rms) if rms.ndim == 0 else rms)
     return out
@@ -67,6 +71,15 @@ def _taper(n: int, rate_hz: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, 
     freqs = np.fft.rfftfreq(n, 1.0 / rate_hz)
     weight = np.where((freqs == 0) | ((n % 2 == 0) & (freqs == freqs[-1])), 1.0, 2.0)
     return window, freqs, weight, float(np.sum(window**2))
+
+
+@functools.cache
+def _band(n: int, rate_hz: float, low: float, high: float) -> tuple[np.ndarray, np.ndarray]:
+    """The rFFT bins of N samples at ``rate_hz`` in [low, high] Hz (a boolean mask) and
+    their one-sided weights (bins, 1), built once."""
+    _, freqs, weight, _ = _taper(n, rate_hz)
+    in_band = (freqs >= low) & (freqs <= high)
+    return in_band, weight[in_band, None]
 
 
 def tremor_energy(x: np.ndarray, rate_hz: float) -> float:

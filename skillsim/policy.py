@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from skillsim import kernels
 from skillsim.config import ConfigError, SkillsimError, bounded, check_bounds, require
 from skillsim.transfer import PaperTransferConfig, SkillTransferConfig
 
@@ -246,6 +247,19 @@ class GuidancePolicy:
         """Extra tip force (3,) N at each physics step, from the encoder (3,) m, its filtered
         velocity (3,) m/s and the time t s."""
         return np.zeros(3)
+
+    def servo_kernel(self) -> tuple[int, np.ndarray] | None:
+        """The servo-rate law's compiled form (``skillsim.kernels``): its ``SERVO_*`` id and
+        its state as floats, which :func:`~skillsim.kernels.servo_period` updates; None if
+        it has none (the period then runs on the Python path). A policy without a
+        servo-rate law has the empty one."""
+        return None if self.servo_rate else (kernels.SERVO_NONE, _NO_STATE)
+
+    def take_servo_kernel(self, state: np.ndarray) -> None:
+        """Take back the state of :meth:`servo_kernel` after a compiled period."""
+
+
+_NO_STATE = np.zeros(0)
 
 
 class ServoBatch:

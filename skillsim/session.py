@@ -23,7 +23,7 @@ from typing import Any, Protocol
 import mujoco
 import numpy as np
 
-from skillsim import trainee
+from skillsim import kernels, trainee
 from skillsim.config import SkillsimError, require, to_dict
 from skillsim.device import (
     ORIGIN_SITE,
@@ -208,16 +208,18 @@ class Session:
 
     def _bind(self) -> None:
         """The live views into MuJoCo's data that the loop reads and writes: the hand
-        actuators' ctrl and force, and MuJoCo's count of bad-acceleration warnings."""
+        actuators' ctrl and force, and MuJoCo's count of bad-acceleration warnings; and
+        the addresses of the model and data (``skillsim.kernels``)."""
         self._hand_ctrl = self.data.ctrl[self.hand_slice]
         self._hand_force = self.data.actuator_force[self.hand_slice]
         self._unstable = self.data.warning[mujoco.mjtWarning.mjWARN_BADQACC]
+        self._addresses = (self.model._address, self.data._address)
 
     def __getstate__(self) -> dict[str, Any]:
         """A session pickles with its state (a view would pickle as a copy, so the views
         are made anew from the unpickled data)."""
         state = dict(self.__dict__)
-        for view in ("_hand_ctrl", "_hand_force", "_unstable"):
+        for view in ("_hand_ctrl", "_hand_force", "_unstable", "_addresses"):
             del state[view]
         return state
 
@@ -316,11 +318,19 @@ class Session:
         servo at every physics step); raises :class:`SimulationDiverged` if the loop failed."""
         hand = self.begin_period(i)
         guided = self.guides(command)
-        if guided:
-            self._step_guided(i, command, hand)
-        else:
+        if not guided:
             self.step_unguided(hand)
+        elif (law := self.compiled_law()) is not None:
+            self.step_compiled(i, command, hand, law)
+        else:
+            self._step_guided(i, command, hand)
         self.end_period(i, guided)
+
+    def compiled_law(self) -> tuple[int, np.ndarray] | None:
+        """The policy's compiled servo-rate law for a guided period
+        (``GuidancePolicy.servo_kernel``), or None: the period runs on the Python path
+        (the kernels are off, or the policy's law has no compiled form)."""
+        return self.policy.servo_kernel() if kernels.enabled() else None
 
     def guides(self, command: ServoCommand) -> bool:
         """Whether the device acts in a period under ``command`` (else only the hand moves)."""
@@ -354,6 +364,9 @@ class Session:
             self.device.apply_force(np.zeros(3))
             self._device_active = False
         self.device.restart_velocity()  # the filter starts afresh with the next servo law
+        if kernels.enabled():
+            kernels.hand_period(kernels.calls().step, *self._addresses, self._hand_ctrl, hand)
+            return
         m, d, hand_ctrl = self.model, self.data, self._hand_ctrl
         for row in hand:
             hand_ctrl[:] = row
@@ -431,6 +444,56 @@ class Session:
             self.take_servo(last, np.array([vx, vy, vz]), peak)
         self.trace.device_force[i] = (tx / steps, ty / steps, tz / steps)
         self.trace.device_energy[i] = energy
+
+    def step_compiled(
+        self, i: int, command: ServoCommand, hand: np.ndarray, law: tuple[int, np.ndarray]
+    ) -> None:
+        """:meth:`_step_guided` in machine code (``kernels.servo_period``), the same
+        arithmetic; ``law`` is :meth:`compiled_law`, its state handed back to the policy
+        after the period."""
+        device, sim = self.device, self.config.sim
+        try:
+            commanded = np.array(servo_law(command))
+        except Exception as exc:
+            cause = None if isinstance(exc, FloatingPointError) else exc
+            raise self.stopped(i, exc) from cause
+        last = device.last_encoder
+        servo = np.array(
+            [
+                device.config.encoder_resolution_m,
+                device.velocity_alpha,
+                device.config.max_force_n,
+                sim.sim_dt,
+                0.0 if last is None else 1.0,
+            ]
+        )
+        encoder = np.concatenate([np.zeros(3) if last is None else last, device.velocity])
+        totals = np.array([0.0, 0.0, 0.0, 0.0, self._peak])
+        law_id, state = law
+        failed = kernels.servo_period(
+            kernels.calls().servo,
+            *self._addresses,
+            device.tip_xpos,
+            device.jacp,
+            self.data.ctrl,
+            self._hand_ctrl,
+            device.wiring,
+            law_id,
+            hand,
+            device.encoder_noise(sim.steps_per_sample),
+            commanded,
+            servo,
+            encoder,
+            state,
+            totals,
+        )
+        self.policy.take_servo_kernel(state)
+        self.take_servo(encoder[:3] if servo[4] else None, encoder[3:], float(totals[4]))
+        if failed >= 0:
+            reason = f"non-finite device force command {totals[:3].tolist()}"
+            raise self.stopped(i, FloatingPointError(reason))
+        self.trace.device_force[i] = totals[:3] / sim.steps_per_sample
+        self.trace.device_energy[i] = totals[3]
 
     def stopped(self, i: int, exc: Exception) -> SimulationDiverged:
         """What an exception ``exc`` raised while stepping sample period ``i`` stops the run

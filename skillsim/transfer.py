@@ -46,10 +46,10 @@ import typing
 import numpy as np
 import torch
 
-from skillsim import metrics
+from skillsim import kernels, metrics
 from skillsim.config import SkillsimError, bounded, check_bounds
 from skillsim.skillnet.data import DataError, check_positions
-from skillsim.skillnet.model import EXPERT, SkillNet, rowwise_expert_prob
+from skillsim.skillnet.model import EXPERT, SkillNet, SkillNetOutput, eval_forward, judge
 from skillsim.skillnet.threads import limited
 
 
@@ -205,14 +205,15 @@ class Transfer:
 
     def expert_probability(self, window: np.ndarray) -> float:
         """SkillNet's P(expert) of one window (T, 3) m."""
-        with torch.no_grad():
-            return float(self.model(_as_batch(window)).probs[0, EXPERT])
+        return float(judge(self.model, _as_batch(window))[0])
 
     def expert_probabilities(self, windows: np.ndarray) -> np.ndarray:
         """SkillNet's P(expert) (B,) of windows (B, T, 3) m, each exactly as
-        :meth:`expert_probability` gives it (``rowwise_expert_prob``)."""
-        batch = torch.as_tensor(np.asarray(windows).transpose(0, 2, 1), dtype=torch.float32)
-        return rowwise_expert_prob(self.model, batch).double().numpy()
+        :meth:`expert_probability` gives it: one pass per window. (A batched pass costs a
+        quarter as much per window, but its float32 rows differ from single passes in the
+        last bits, and a guided trial carries that far: through the encoder's 30 um steps,
+        a 21 s ``skill`` trial's tracking RMSE moved by 1e-3 relative.)"""
+        return np.array([self.expert_probability(window) for window in windows])
 
     def guide_batch(self, trainees: np.ndarray) -> list[tuple[np.ndarray, float]]:
         """:meth:`guide` of every checked trainee window in ``trainees`` (B, T, 3) m."""
@@ -264,14 +265,14 @@ class PaperTransfer(Transfer):
         start = None  # the first step's forward pass is N's (C = N)
         for _ in range(cfg.iterations):
             current.requires_grad_(True)
-            out = self.model(current)
-            if start is None:
+            out = self._forward(current)
+            loss = cfg.beta * self.skill_loss(out.features)
+            if start is None:  # C = N: L_intention is at its minimum, 0, with gradient 0
                 start = out
-            if cfg.intention == "trajectory":
-                intention = _frobenius(current - target)
+            elif cfg.intention == "trajectory":
+                loss = cfg.alpha * _frobenius(current - target) + loss
             else:
-                intention = _frobenius(out.latent - start.latent.detach())
-            loss = cfg.alpha * intention + cfg.beta * self.skill_loss(out.features)
+                loss = cfg.alpha * _frobenius(out.latent - start.latent.detach()) + loss
             gradient = _gradient(loss, current)
             current = (current - cfg.step * gradient).detach()
         enhanced = current[0].T.double().numpy()
@@ -281,6 +282,11 @@ class PaperTransfer(Transfer):
                 "these units: lower PaperTransferConfig.step)"
             )
         return enhanced, float(start.probs[0, EXPERT].detach())
+
+    @limited()
+    def _forward(self, window: torch.Tensor) -> SkillNetOutput:
+        """SkillNet's eval-mode pass of ``window`` (1, 3, T), recording gradients."""
+        return eval_forward(self.model, window)
 
 
 class SkillTransfer(Transfer):
@@ -322,17 +328,15 @@ class SkillTransfer(Transfer):
         active = np.arange(count)  # the windows still descending
         iteration = 0
         for bound_mm in 1e3 * deviation_schedule(cfg):
-            x, centre = current[active], trainee_mm[active]
-            window_jerk, window_step = jerk[active, None, None], step[active, None, None]
-            for _ in range(cfg.steps_per_bound):
-                gradient = _jerk_gradient(x) / window_jerk
-                if skill_scale is not None:
-                    skill = np.array([self._skill_gradient(w) for w in x])
-                    gradient += cfg.skill_weight * skill / skill_scale[active, None, None]
-                x = _project(x - window_step * gradient, centre, bound_mm)
-                iteration += 1
-                if iteration == cfg.max_iterations:
-                    break
+            x, iteration = self._descend(
+                current[active],
+                trainee_mm[active],
+                jerk[active],
+                step[active],
+                None if skill_scale is None else skill_scale[active],
+                bound_mm,
+                iteration,
+            )
             current[active], bounds[active], iterations[active] = x, bound_mm, iteration
             enhanced = 1e-3 * x
             expert_now[active] = self.expert_probabilities(enhanced)
@@ -358,6 +362,36 @@ class SkillTransfer(Transfer):
             )
             for k in range(count)
         ]
+
+    def _descend(
+        self,
+        x: np.ndarray,
+        centre: np.ndarray,
+        jerk: np.ndarray,
+        step: np.ndarray,
+        skill_scale: np.ndarray | None,
+        bound_mm: float,
+        iteration: int,
+    ) -> tuple[np.ndarray, int]:
+        """``steps_per_bound`` projected gradient steps (fewer at ``max_iterations``) of
+        windows ``x`` (A, T, 3) mm in the ball of ``bound_mm`` around ``centre``'s points,
+        from step ``iteration`` on; ``jerk`` and ``step`` (A,) are each window's ||D3 N||^2
+        and 1 / Lipschitz, ``skill_scale`` (A,) its Gram loss at N (None: no skill term).
+        Returns the windows and the steps taken so far. Compiled
+        (``kernels.descend``, the same arithmetic) where there is no skill term."""
+        cfg = self.config
+        count = min(cfg.steps_per_bound, cfg.max_iterations - iteration)
+        if skill_scale is None and kernels.enabled():
+            for window, middle, norm, size in zip(x, centre, jerk, step, strict=True):
+                kernels.descend(window, middle, norm, size, bound_mm, count)
+            return x, iteration + count
+        for _ in range(count):
+            gradient = _jerk_gradient(x) / jerk[:, None, None]
+            if skill_scale is not None:
+                skill = np.array([self._skill_gradient(w) for w in x])
+                gradient += cfg.skill_weight * skill / skill_scale[:, None, None]
+            x = _project(x - step[:, None, None] * gradient, centre, bound_mm)
+        return x, iteration + count
 
     def _reached(
         self, window: np.ndarray, expert_before: float, expert_now: float, goals: tuple

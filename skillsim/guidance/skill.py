@@ -36,7 +36,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from skillsim import mentors, metrics
+from skillsim import kernels, mentors, metrics
 from skillsim.guidance.inputs import load_skillnet
 from skillsim.policy import (
     ForceCommand,
@@ -211,6 +211,28 @@ class SkillGuidance(_TransferPolicy):
                 for f, k, r, x in zip(force, self.stiffness, self.reference, encoder, strict=True)
             ]
         return self._passive([self.novice_prob * f for f in force], velocity)
+
+    def servo_kernel(self) -> tuple[int, np.ndarray] | None:
+        if type(self).servo_force is not SkillGuidance.servo_force:
+            return None  # a subclass with its own law runs it in Python
+        state = [
+            float(self.active),
+            *self.voluntary,
+            *self.reference,
+            self.tank,
+            self.novice_prob,
+            self.voluntary_alpha,
+            self.damping,
+            *np.broadcast_to(self.stiffness, 3).tolist(),
+            float(self.has_spring),
+            self.config.energy_tank_j,
+        ]
+        return kernels.SERVO_SKILL, np.array(state, dtype=float)
+
+    def take_servo_kernel(self, state: np.ndarray) -> None:
+        values = state.tolist()
+        if values[0]:  # an inactive law keeps its state
+            self.voluntary, self.reference, self.tank = values[1:4], values[4:7], values[7]
 
     @classmethod
     def servo_batch(cls, policies: list[GuidancePolicy]) -> ServoBatch | None:

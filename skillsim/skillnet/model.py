@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-from collections.abc import Callable
 
 import numpy as np
 import torch
@@ -159,28 +158,45 @@ class SkillNet(nn.Module):
 
 
 @limited()
-def rowwise_expert_prob(model: SkillNet, x: torch.Tensor) -> torch.Tensor:
-    """P(expert) (B,) of windows ``x`` (B, 3, N) m in eval mode, each row bit for bit what
-    ``model(x[k:k + 1])`` gives: the float32 results of the FFT block's reductions, the
-    convolutions and the dense layers depend on the batch size they run at (their kernels
-    block the batch), so those run row by row; BatchNorm, ReLU and softmax are elementwise
-    and run batched."""
-
-    def rows(layer: Callable[[torch.Tensor], torch.Tensor], h: torch.Tensor) -> torch.Tensor:
-        return torch.cat([layer(h[k : k + 1]) for k in range(len(h))])
-
-    def block(layers: nn.Sequential, h: torch.Tensor) -> torch.Tensor:
-        norm, conv, relu = layers
-        return relu(rows(conv, norm(h)))
-
+def judge(model: SkillNet, x: torch.Tensor) -> torch.Tensor:
+    """P(expert) (B,) of windows ``x`` (B, 3, N) m in eval mode (:func:`eval_forward`, no
+    gradients). One window gives ``model(x)``'s P(expert) bit for bit; in a batch of
+    several, the float32 reductions of the FFT block, the convolutions and the dense layers
+    block the batch, so a row may differ from its window's own pass in the last bits."""
     with torch.no_grad():
-        if len(x) == 1:  # one row: the forward pass itself
-            return model(x).expert_prob
-        spectrum = rows(lambda h: fft_block(h, model.config.log_floor_m), x)
-        f1 = block(model.block1, spectrum)
-        f3 = block(model.block3, block(model.block2, f1) + f1)
-        latent = torch.relu(rows(model.dense, f3.flatten(1)))
-        return torch.softmax(rows(model.head, latent), dim=-1)[:, EXPERT]
+        return eval_forward(model, x).expert_prob
+
+
+def eval_forward(model: SkillNet, x: torch.Tensor) -> SkillNetOutput:
+    """``model(x)`` for a model in eval mode, with torch's functional ops called directly:
+    the same kernels in the same order, without ``nn.Module``'s dispatch (a guided run
+    passes thousands of windows). Records gradients where the caller does; the caller
+    chooses the threads (``threads.limited``)."""
+    spectrum = fft_block(x, model.config.log_floor_m)
+    f1 = _eval_block(model.block1, spectrum)
+    f2 = _eval_block(model.block2, f1) + f1
+    f3 = _eval_block(model.block3, f2)
+    dense, head = model.dense, model.head
+    latent = torch.relu(nn.functional.linear(f3.flatten(1), dense.weight, dense.bias))
+    logits = nn.functional.linear(latent, head.weight, head.bias)
+    return SkillNetOutput(
+        logits=logits,
+        probs=torch.softmax(logits, dim=-1),
+        latent=latent,
+        features=(f1, f2, f3),
+        spectrum=spectrum,
+    )
+
+
+def _eval_block(layers: nn.Sequential, h: torch.Tensor) -> torch.Tensor:
+    """An eval-mode BatchNorm -> Conv1d -> ReLU block on ``h``, functionally."""
+    norm, conv, _ = layers
+    if norm.training:
+        raise RuntimeError("judge() runs SkillNet in eval mode: call model.eval() first")
+    h = nn.functional.batch_norm(
+        h, norm.running_mean, norm.running_var, norm.weight, norm.bias, False, 0.0, norm.eps
+    )
+    return torch.relu(nn.functional.conv1d(h, conv.weight, conv.bias, conv.stride, conv.padding))
 
 
 def expert_probability(model: SkillNet, x: np.ndarray, batch: int = 512) -> np.ndarray:

@@ -1,0 +1,375 @@
+"""Compiled kernels of the 1 kHz loop and of the skill transfer's descent (numba).
+
+The sample period of a trial is tens of physics steps, and on the Python path each step
+costs a few interpreter calls (``mj_step``, or ``mj_step1``, the servo arithmetic,
+``mj_jacSite`` and ``mj_step2``) beside MuJoCo's own work. The kernels here run a whole
+period in machine code: they call MuJoCo's C functions (``mj_step``, ``mj_step1``,
+``mj_step2``, ``mj_jacSite``) in the ``libmujoco`` that the ``mujoco`` package loaded, on the
+same ``mjModel``/``mjData`` (``MjModel._address``), and do the servo's arithmetic on doubles
+in the same order as the Python path, with no fast-math: the result is the Python path's bit
+for bit (``tests/test_kernels.py`` compares both on fixed seeds).
+
+The Python path stays the reference (``skillsim.session``, ``skillsim.batch``,
+``skillsim.transfer``). The kernels are used where numba is installed, unless
+``$SKILLSIM_KERNELS`` is ``python`` (or :func:`use` says otherwise). Compiled code is cached
+on disk by numba (``$NUMBA_CACHE_DIR``, else beside this file or in the user's cache), so a
+process compiles them once per install (about 5 s) and later ones load them in a fraction
+of a second.
+
+What runs compiled:
+
+* :func:`hand_period`: a period with the motors off (only the hand's commands change);
+* :func:`servo_period`: a period under a servo command, F = K (r - x_enc) - B v_enc + f,
+  with the encoder (quantised, noisy), its low-passed velocity, the force saturation and
+  tau = J^T F; plus the servo-rate law of ``skill`` guidance (``SERVO_SKILL``);
+* :func:`descend`: the ``skill`` transfer's projected gradient steps at one bound (the
+  minimum-jerk gradient and the projection on the per-sample ball).
+
+A policy whose servo-rate law has no compiled form (``canceller``, ``fixture``, a user's
+policy) runs on the Python path.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+try:
+    import numba
+    from llvmlite import ir
+    from numba import types
+    from numba.extending import intrinsic
+except ImportError:  # the Python path only
+    numba = None
+
+#: ``$SKILLSIM_KERNELS=python`` keeps every run on the reference path
+ENVIRONMENT = "SKILLSIM_KERNELS"
+
+#: the servo-rate laws with a compiled form (``servo_period``'s ``law``)
+SERVO_NONE, SERVO_SKILL = 0, 1
+#: what a compiled servo-rate law keeps between periods (``SkillGuidance``'s state)
+SKILL_STATE = (
+    "active",
+    "voluntary_x",
+    "voluntary_y",
+    "voluntary_z",
+    "reference_x",
+    "reference_y",
+    "reference_z",
+    "tank",
+    "novice_prob",
+    "voluntary_alpha",
+    "damping",
+    "stiffness_x",
+    "stiffness_y",
+    "stiffness_z",
+    "has_spring",
+    "capacity",
+)
+
+_chosen: bool | None = None
+
+
+def available() -> bool:
+    """Whether the kernels can run here (numba installed)."""
+    return numba is not None
+
+
+def use(compiled: bool | None) -> None:
+    """Run on the compiled kernels (True), on the Python path (False), or by the default rule
+    (None: compiled where numba is installed and ``$SKILLSIM_KERNELS`` is not ``python``)."""
+    global _chosen
+    if compiled and not available():
+        raise RuntimeError("the compiled kernels need numba: pip install numba")
+    _chosen = compiled
+
+
+def enabled() -> bool:
+    """Whether the loop runs on the compiled kernels now (see :func:`use`)."""
+    if _chosen is not None:
+        return _chosen
+    return available() and os.environ.get(ENVIRONMENT, "").strip().lower() != "python"
+
+
+def _library() -> ctypes.CDLL:
+    """The ``libmujoco`` that the ``mujoco`` package loaded (loading it again gives the same
+    library: one copy of MuJoCo in the process)."""
+    folder = Path(mujoco.__file__).parent
+    candidates = sorted(folder.glob("libmujoco.so*")) + sorted(folder.glob("libmujoco*.dylib"))
+    candidates += sorted(folder.glob("mujoco*.dll"))
+    if not candidates:
+        raise RuntimeError(f"no MuJoCo library in {folder}")
+    return ctypes.CDLL(str(candidates[0]))
+
+
+def _address(library: ctypes.CDLL, name: str) -> int:
+    """The address of C function ``name`` of ``library``."""
+    return ctypes.cast(getattr(library, name), ctypes.c_void_p).value
+
+
+class MuJoCoCalls:
+    """The addresses of the C functions the kernels call (passed to them as integers, so
+    that numba can cache the compiled code across processes)."""
+
+    def __init__(self) -> None:
+        library = _library()
+        self.step = _address(library, "mj_step")
+        #: what :func:`servo_period` calls: mj_step1, mj_step2, mj_jacSite
+        self.servo = np.array(
+            [_address(library, name) for name in ("mj_step1", "mj_step2", "mj_jacSite")],
+            dtype=np.int64,
+        )
+
+
+_calls: MuJoCoCalls | None = None
+
+
+def calls() -> MuJoCoCalls:
+    """The C functions' addresses, looked up once."""
+    global _calls
+    if _calls is None:
+        _calls = MuJoCoCalls()
+    return _calls
+
+
+if numba is not None:
+    _word = ir.IntType(64)
+
+    @intrinsic
+    def _call_model_data(typingctx, function, model, data):
+        """``function(model, data)``: a ``void f(const mjModel*, mjData*)`` at an address."""
+        signature = types.void(function, model, data)  # integers: i64 in LLVM
+
+        def codegen(context, builder, sig, args):
+            address, m, d = args
+            kind = ir.FunctionType(ir.VoidType(), [_word, _word])
+            builder.call(builder.inttoptr(address, kind.as_pointer()), [m, d])
+            return context.get_dummy_value()
+
+        return signature, codegen
+
+    @intrinsic
+    def _call_jac_site(typingctx, function, model, data, jacp, site):
+        """``mj_jacSite(model, data, jacp, NULL, site)`` at an address."""
+        signature = types.void(function, model, data, jacp, site)
+
+        def codegen(context, builder, sig, args):
+            address, m, d, jac, index = args
+            kind = ir.FunctionType(ir.VoidType(), [_word, _word, _word, _word, ir.IntType(32)])
+            site32 = builder.trunc(index, ir.IntType(32))
+            null = ir.Constant(_word, 0)
+            builder.call(builder.inttoptr(address, kind.as_pointer()), [m, d, jac, null, site32])
+            return context.get_dummy_value()
+
+        return signature, codegen
+
+    jit = numba.njit(cache=True, nogil=False, error_model="numpy")
+else:  # the decorated functions below stay plain Python (never called: enabled() is False)
+
+    def jit(function):
+        return function
+
+
+@jit
+def hand_period(step, model, data, hand_ctrl, rows):
+    """Step ``rows`` (steps, 3) physics steps, each with the hand actuators' commands
+    ``hand_ctrl`` (a (3,) view of ``data.ctrl``) set to its row: ``Session.step_unguided``."""
+    for k in range(rows.shape[0]):
+        hand_ctrl[0] = rows[k, 0]
+        hand_ctrl[1] = rows[k, 1]
+        hand_ctrl[2] = rows[k, 2]
+        _call_model_data(step, model, data)
+
+
+@jit
+def servo_period(
+    functions,
+    model,
+    data,
+    tip,
+    jacp,
+    ctrl,
+    hand_ctrl,
+    wiring,
+    servo_law,
+    rows,
+    noise,
+    law,
+    servo,
+    encoder,
+    skill,
+    totals,
+):
+    """One sample period under a servo command: ``Session._step_guided`` on doubles.
+
+    Args:
+        functions: (3,) addresses of mj_step1, mj_step2 and mj_jacSite (``MuJoCoCalls``).
+        model, data: the ``mjModel`` and ``mjData`` addresses.
+        tip: the tip site's position, a (3,) view of ``data.site_xpos``, m.
+        jacp: (3, nv) buffer for ``mj_jacSite``.
+        ctrl, hand_ctrl: ``data.ctrl`` and the hand actuators' (3,) view of it.
+        wiring: (7,) ints: the tip site's id, the motors' ctrl indices (3), the Jacobian's
+            columns of the yaw, shoulder and elbow joints (3).
+        servo_law: the servo-rate law added to the command's (``SERVO_*``).
+        rows: the hand's commands (steps, 3) m; noise: the encoder noise (steps, 3) m.
+        law: the command's 12 floats (``session.servo_law``).
+        servo: (5,) encoder resolution m, velocity filter gain, force limit N, sim_dt s,
+            whether the encoder has a last reading (1.0) or starts afresh (0.0).
+        encoder: (6,) last encoder reading m and filtered velocity m/s, in and out.
+        skill: the ``skill`` law's state (``SKILL_STATE``), in and out (unused otherwise).
+        totals: (5,) the sum of the forces (3) N and the energy fed in J (out), the peak
+            force N (in and out); on failure totals[0:3] is the step's force command.
+    Returns:
+        -1, or the step at which the force command was not finite (the period stops
+        there, after that step's mj_step1, as the Python path raises).
+    """
+    step1, step2, jac_site = functions[0], functions[1], functions[2]
+    site, m0, m1, m2, da, db, dc = (
+        wiring[0],
+        wiring[1],
+        wiring[2],
+        wiring[3],
+        wiring[4],
+        wiring[5],
+        wiring[6],
+    )
+    kx, ky, kz, rx, ry, rz, bx, by, bz, ox, oy, oz = (
+        law[0],
+        law[1],
+        law[2],
+        law[3],
+        law[4],
+        law[5],
+        law[6],
+        law[7],
+        law[8],
+        law[9],
+        law[10],
+        law[11],
+    )
+    resolution, alpha, limit, sim_dt = servo[0], servo[1], servo[2], servo[3]
+    started = servo[4] > 0.0
+    lx, ly, lz, vx, vy, vz = encoder[0], encoder[1], encoder[2], encoder[3], encoder[4], encoder[5]
+    peak = totals[4]
+    tx = ty = tz = energy = 0.0
+    jac = jacp.ctypes.data
+    failed = -1
+    for k in range(rows.shape[0]):
+        _call_model_data(step1, model, data)
+        ex, ey, ez = tip[0], tip[1], tip[2]
+        if resolution > 0:
+            ex = np.rint(ex / resolution) * resolution
+            ey = np.rint(ey / resolution) * resolution
+            ez = np.rint(ez / resolution) * resolution
+        ex, ey, ez = ex + noise[k, 0], ey + noise[k, 1], ez + noise[k, 2]
+        if started:
+            vx = vx + alpha * ((ex - lx) / sim_dt - vx)
+            vy = vy + alpha * ((ey - ly) / sim_dt - vy)
+            vz = vz + alpha * ((ez - lz) / sim_dt - vz)
+        else:
+            vx = vy = vz = 0.0
+            started = True
+        lx, ly, lz = ex, ey, ez
+        fx = kx * (rx - ex) - bx * vx + ox
+        fy = ky * (ry - ey) - by * vy + oy
+        fz = kz * (rz - ez) - bz * vz + oz
+        if servo_law == SERVO_SKILL:
+            px, py, pz = _skill_force(skill, ex, ey, ez, vx, vy, vz, sim_dt)
+            fx, fy, fz = fx + px, fy + py, fz + pz
+        size = np.sqrt(fx * fx + fy * fy + fz * fz)
+        if not np.isfinite(size):
+            totals[0], totals[1], totals[2] = fx, fy, fz
+            failed = k
+            break
+        if size > limit:
+            scale = limit / size
+            fx, fy, fz, size = fx * scale, fy * scale, fz * scale, limit
+        _call_jac_site(jac_site, model, data, jac, site)
+        elbow = jacp[0, dc] * fx + jacp[1, dc] * fy + jacp[2, dc] * fz
+        ctrl[m0] = jacp[0, da] * fx + jacp[1, da] * fy + jacp[2, da] * fz
+        ctrl[m1] = jacp[0, db] * fx + jacp[1, db] * fy + jacp[2, db] * fz - elbow
+        ctrl[m2] = elbow
+        tx, ty, tz = tx + fx, ty + fy, tz + fz
+        energy += (fx * vx + fy * vy + fz * vz) * sim_dt
+        peak = max(peak, size)
+        hand_ctrl[0] = rows[k, 0]
+        hand_ctrl[1] = rows[k, 1]
+        hand_ctrl[2] = rows[k, 2]
+        _call_model_data(step2, model, data)
+    encoder[0], encoder[1], encoder[2] = lx, ly, lz
+    encoder[3], encoder[4], encoder[5] = vx, vy, vz
+    servo[4] = 1.0 if started else 0.0
+    if failed < 0:
+        totals[0], totals[1], totals[2] = tx, ty, tz
+    totals[3], totals[4] = energy, peak
+    return failed
+
+
+@jit
+def _skill_force(state, ex, ey, ez, vx, vy, vz, dt):
+    """``SkillGuidance.servo_force`` and its energy tank on ``state`` (``SKILL_STATE``)."""
+    if state[0] == 0.0:
+        return 0.0, 0.0, 0.0
+    alpha, damping, novice = state[9], state[10], state[8]
+    ux = state[1] + alpha * (vx - state[1])
+    uy = state[2] + alpha * (vy - state[2])
+    uz = state[3] + alpha * (vz - state[3])
+    state[1], state[2], state[3] = ux, uy, uz
+    state[4], state[5], state[6] = state[4] + ux * dt, state[5] + uy * dt, state[6] + uz * dt
+    fx, fy, fz = damping * (ux - vx), damping * (uy - vy), damping * (uz - vz)
+    if state[14] != 0.0:
+        fx = fx + state[11] * (state[4] - ex)
+        fy = fy + state[12] * (state[5] - ey)
+        fz = fz + state[13] * (state[6] - ez)
+    fx, fy, fz = novice * fx, novice * fy, novice * fz
+    tank = state[7]
+    power = fx * vx + fy * vy + fz * vz
+    if power * dt > tank:
+        speed2 = vx * vx + vy * vy + vz * vz
+        allowed = tank / dt
+        if speed2 > 1e-300:
+            cut = (power - allowed) / speed2
+            fx, fy, fz = fx - cut * vx, fy - cut * vy, fz - cut * vz
+            power = allowed
+    state[7] = min(state[15], max(0.0, tank - power * dt))
+    return fx, fy, fz
+
+
+@jit
+def descend(x, centre, jerk, step, bound, count):
+    """``count`` projected gradient steps of the ``skill`` transfer on one window, in place:
+    x <- P(x - step grad J(x) / jerk), grad J = 2 D3^T D3 x along time, P the projection of
+    every point into the ball of radius ``bound`` around ``centre``'s point
+    (``transfer._jerk_gradient`` and ``transfer._project``, the same operations in the same
+    order). ``x`` and ``centre`` (T, 3) mm, ``jerk`` ||D3 N||^2 and ``step`` 1 / Lipschitz."""
+    length, axes = x.shape
+    third = np.zeros((length - 3, axes))
+    gradient = np.zeros((length, axes))
+    for _ in range(count):
+        for t in range(length - 3):
+            for a in range(axes):
+                d0 = x[t + 1, a] - x[t, a]
+                d1 = x[t + 2, a] - x[t + 1, a]
+                d2 = x[t + 3, a] - x[t + 2, a]
+                third[t, a] = (d2 - d1) - (d1 - d0)
+        for t in range(length):
+            for a in range(axes):
+                total = 0.0
+                for offset, coefficient in ((0, -1.0), (1, 3.0), (2, -3.0), (3, 1.0)):
+                    j = t - offset
+                    if 0 <= j < length - 3:
+                        total += coefficient * third[j, a]
+                gradient[t, a] = 2.0 * total
+        for t in range(length):
+            dx = (x[t, 0] - step * (gradient[t, 0] / jerk)) - centre[t, 0]
+            dy = (x[t, 1] - step * (gradient[t, 1] / jerk)) - centre[t, 1]
+            dz = (x[t, 2] - step * (gradient[t, 2] / jerk)) - centre[t, 2]
+            norm = np.sqrt(dx * dx + dy * dy + dz * dz)
+            scale = min(1.0, bound / max(norm, 1e-300))
+            x[t, 0] = centre[t, 0] + dx * scale
+            x[t, 1] = centre[t, 1] + dy * scale
+            x[t, 2] = centre[t, 2] + dz * scale

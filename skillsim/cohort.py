@@ -280,7 +280,10 @@ def _simulator_fingerprint() -> str:
     """Hash of everything that decides what a simulated trial contains: the simulator's source,
     the MJCF and the scenario files. A change to any of them invalidates cached cohorts."""
     package = Path(__file__).resolve().parent
-    names = ("config", "kinematics", "scenario", "device", "trainee", "session", "batch", "cohort")
+    names = (
+        "config", "kinematics", "scenario", "device", "trainee", "session", "batch", "kernels",
+        "cohort",
+    )  # fmt: skip
     files = [package / f"{n}.py" for n in names]
     return digest([*files, model_path(), *sorted(scenarios_dir().glob("*.toml"))])
 

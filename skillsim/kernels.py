@@ -346,30 +346,31 @@ def descend(x, centre, jerk, step, bound, count):
     every point into the ball of radius ``bound`` around ``centre``'s point
     (``transfer._jerk_gradient`` and ``transfer._project``, the same operations in the same
     order). ``x`` and ``centre`` (T, 3) mm, ``jerk`` ||D3 N||^2 and ``step`` 1 / Lipschitz."""
-    length, axes = x.shape
-    third = np.zeros((length - 3, axes))
-    gradient = np.zeros((length, axes))
+    length = x.shape[0]
+    last = length - 4  # the last index of the third differences
+    third = np.zeros((length - 3, 3))
     for _ in range(count):
         for t in range(length - 3):
-            for a in range(axes):
+            for a in range(3):
                 d0 = x[t + 1, a] - x[t, a]
                 d1 = x[t + 2, a] - x[t + 1, a]
                 d2 = x[t + 3, a] - x[t + 2, a]
                 third[t, a] = (d2 - d1) - (d1 - d0)
         for t in range(length):
-            for a in range(axes):
-                total = 0.0
-                for offset, coefficient in ((0, -1.0), (1, 3.0), (2, -3.0), (3, 1.0)):
-                    j = t - offset
-                    if 0 <= j < length - 3:
-                        total += coefficient * third[j, a]
-                gradient[t, a] = 2.0 * total
-        for t in range(length):
-            dx = (x[t, 0] - step * (gradient[t, 0] / jerk)) - centre[t, 0]
-            dy = (x[t, 1] - step * (gradient[t, 1] / jerk)) - centre[t, 1]
-            dz = (x[t, 2] - step * (gradient[t, 2] / jerk)) - centre[t, 2]
-            norm = np.sqrt(dx * dx + dy * dy + dz * dz)
-            scale = min(1.0, bound / max(norm, 1e-300))
-            x[t, 0] = centre[t, 0] + dx * scale
-            x[t, 1] = centre[t, 1] + dy * scale
-            x[t, 2] = centre[t, 2] + dz * scale
+            squared = 0.0
+            for a in range(3):
+                total = 0.0  # D3^T D3 x, summed in numpy's order: offsets 0, 1, 2, 3
+                if t <= last:
+                    total += -1.0 * third[t, a]
+                if 1 <= t <= last + 1:
+                    total += 3.0 * third[t - 1, a]
+                if 2 <= t <= last + 2:
+                    total += -3.0 * third[t - 2, a]
+                if t >= 3:
+                    total += 1.0 * third[t - 3, a]
+                moved = (x[t, a] - step * ((2.0 * total) / jerk)) - centre[t, a]
+                squared += moved * moved
+                x[t, a] = moved  # the step, relative to N until the norm is known
+            scale = min(1.0, bound / max(np.sqrt(squared), 1e-300))
+            for a in range(3):
+                x[t, a] = centre[t, a] + x[t, a] * scale

@@ -1,0 +1,197 @@
+"""Guided runs against the physics floor: MuJoCo's own ``mj_step(m, d, n)`` on
+``models/scene.xml``, in the same process, on one thread.
+
+    python benchmarks/bench_floor.py [--repeats 3] [--seconds 60]
+
+Prints one table, each goal of issue 22 beside its figure. Every variant runs interleaved
+with the floor, ``--repeats`` rounds, and each figure is the best round (the machines are
+shared and noisy):
+
+* per physics step, as a multiple of the floor, a 60 s left-hand ``squiggly`` run unguided,
+  under servo-rate impedance (``damping``), with ``skill`` and with ``paper`` guidance: on
+  the compiled kernels (``skillsim.kernels``, the default) and on the Python reference path
+  (``SKILLSIM_KERNELS=python``), so that the kernels show what they earn;
+* 16 ``skill`` trials of 20 s (left and right hands) as one batch (``skillsim.batch``),
+  per trial, against the same trials one after another;
+* what bounds the runs: the device-and-hand model's own ``mj_step(m, d, n)``, one call of
+  each transfer and one SkillNet judgement, and the transfers a 60 s run makes.
+
+The env against Gymnasium's ``Reacher-v5``: ``benchmarks/bench_env.py``; the default
+``skillsim course`` and ``skillsim validate``: ``bench_course.py`` and ``bench_validate.py``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import time
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import mujoco
+import torch
+from timing import best_of
+
+from skillsim import kernels, mentors
+from skillsim.batch import BatchSession
+from skillsim.guidance import load_skillnet
+from skillsim.resources import model_path
+from skillsim.session import Session, trial_config
+from skillsim.transfer import PaperTransferConfig, SkillTransferConfig, make_transfer
+
+RUNS = ("none", "damping", "skill", "paper")
+#: issue 22's goals, per physics step as a multiple of the floor
+GOALS = {"none": 1.6, "damping": 2.0, "skill": 4.0, "paper": 6.0}
+BATCH_GOAL = 0.4
+
+
+def run_seconds(guidance: str, seconds: float, compiled: bool) -> float:
+    """Wall time of one left-hand ``squiggly`` run of ``seconds`` s with ``guidance``, s."""
+    kernels.use(compiled)
+    config = trial_config("squiggly", "left", seed=1, duration_s=seconds, guidance=guidance)
+    return Session(config).run().wall_seconds
+
+
+def batch_configs(count: int = 16, seconds: float = 20.0) -> list:
+    """``count`` ``skill`` trials of ``seconds`` s, left and right hands, a seed each."""
+    return [
+        trial_config("squiggly", ("left", "right")[k % 2], seed=k, duration_s=seconds,
+                     guidance="skill")
+        for k in range(count)
+    ]  # fmt: skip
+
+
+def batched_seconds(configs: list) -> float:
+    kernels.use(True)
+    started = time.perf_counter()
+    BatchSession(configs).run()
+    return time.perf_counter() - started
+
+
+def one_by_one_seconds(configs: list) -> float:
+    kernels.use(True)
+    started = time.perf_counter()
+    for config in configs:
+        Session(config).run()
+    return time.perf_counter() - started
+
+
+def median_ms(call, repeats: int = 30) -> float:
+    """Median wall time of ``call()``, ms."""
+    times = []
+    for _ in range(repeats):
+        started = time.perf_counter()
+        call()
+        times.append(time.perf_counter() - started)
+    return 1e3 * statistics.median(times)
+
+
+def bounds(seconds: float) -> dict[str, float]:
+    """One call of each transfer and one SkillNet judgement on a 600-sample window of a
+    left-hand run, ms; and how many transfers a run of ``seconds`` s makes with each."""
+    kernels.use(True)
+    model = load_skillnet(None)
+    mentor = mentors.load("squiggly-expert", model.config.window)
+    trace = Session(trial_config("squiggly", "left", seed=1, duration_s=21.0)).run()
+    window = trace.measured[-model.config.window :]
+    skill = make_transfer(model, mentor, SkillTransferConfig())
+    paper = make_transfer(model, mentor, PaperTransferConfig())
+    counts = {}
+    for name in ("skill", "paper"):
+        config = trial_config("squiggly", "left", seed=1, duration_s=seconds, guidance=name)
+        session = Session(config)
+        calls = [0]
+        guide = session.policy.transfer.guide
+
+        def counted(trainee, guide=guide, calls=calls):
+            calls[0] += 1
+            return guide(trainee)
+
+        session.policy.transfer.guide = counted
+        session.run()
+        counts[name] = calls[0]
+    return {
+        "skill_ms": median_ms(lambda: skill.guide(window)),
+        "paper_ms": median_ms(lambda: paper.guide(window)),
+        "judge_ms": median_ms(lambda: skill.expert_probability(window), 100),
+        "skill_calls": counts["skill"],
+        "paper_calls": counts["paper"],
+    }
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--seconds", type=float, default=60.0)
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    scene = mujoco.MjModel.from_xml_path(str(model_path().parent / "scene.xml"))
+    scene_data = mujoco.MjData(scene)
+    config = trial_config("squiggly", "left", seed=1, duration_s=args.seconds)
+    steps = config.n_samples * config.sim.steps_per_sample
+    hand_session = Session(config)
+    hand_model, hand_data = hand_session.model, hand_session.data
+
+    def native(model, data):
+        def timed() -> float:
+            mujoco.mj_resetData(model, data)
+            started = time.perf_counter()
+            mujoco.mj_step(model, data, nstep=steps)
+            return time.perf_counter() - started
+
+        return timed
+
+    configs = batch_configs()
+    variants = {"floor": native(scene, scene_data), "hand": native(hand_model, hand_data)}
+    for guidance in RUNS:
+        for compiled in (True, False):
+            variants[f"{guidance} {'compiled' if compiled else 'python'}"] = (
+                lambda g=guidance, c=compiled: run_seconds(g, args.seconds, c)
+            )
+    variants["batch"] = lambda: batched_seconds(configs)
+    variants["one by one"] = lambda: one_by_one_seconds(configs)
+    run_seconds("skill", 1.0, True)  # the kernels loaded (compiled once per install)
+    walls = best_of(args.repeats, variants)
+    floor = walls["floor"]
+    bound = bounds(args.seconds)
+    kernels.use(None)
+
+    def row(name: str, value: float, unit: str, goal: float | None = None) -> None:
+        verdict = "" if goal is None else ("met" if value <= goal else "NOT met")
+        goal_text = "" if goal is None else f"<= {goal:g}"
+        print(f"{name:62s} {value:9.2f} {unit:8s} {goal_text:>8s} {verdict:>8s}")
+
+    print(f"# skillsim floor benchmark · {platform.processor() or platform.machine()} · "
+          f"{os.cpu_count()} cores · mujoco {mujoco.__version__} · torch {torch.__version__} "
+          f"· numba {'yes' if kernels.available() else 'no'} · one thread · best of "
+          f"{args.repeats} interleaved rounds")  # fmt: skip
+    print(f"# {args.seconds:g} s squiggly, left hand: {steps} physics steps; floor = "
+          f"mj_step(m, d, n) on models/scene.xml")  # fmt: skip
+    print(f"{'measure':62s} {'value':>9s} {'unit':8s} {'goal':>8s}")
+    row("floor: mj_step(m, d, n) on scene.xml, per physics step", 1e6 * floor / steps, "us")
+    row("device + hand model, mj_step(m, d, n), per physics step", walls["hand"] / floor, "x floor")
+    names = {"none": "unguided", "damping": "servo-rate impedance (damping)"}
+    for guidance in RUNS:
+        label = names.get(guidance, f"`{guidance}` guidance")
+        row(f"{label}, compiled", walls[f"{guidance} compiled"] / floor, "x floor",
+            GOALS[guidance])  # fmt: skip
+        row(f"{label}, Python reference path", walls[f"{guidance} python"] / floor, "x floor")
+    ratio = walls["batch"] / walls["one by one"]
+    row("16 `skill` trials of 20 s, one batch / one by one, per trial", ratio, "ratio",
+        BATCH_GOAL)  # fmt: skip
+    row("16 `skill` trials of 20 s, one by one", walls["one by one"], "s")
+    row("one `skill` transfer (guide), 600-sample window", bound["skill_ms"], "ms")
+    row("one `paper` transfer (guide), 600-sample window", bound["paper_ms"], "ms")
+    row("one SkillNet judgement, one window", bound["judge_ms"], "ms")
+    for name in ("skill", "paper"):
+        calls = bound[f"{name}_calls"]
+        share = 1e-3 * bound[f"{name}_ms"] * calls / walls[f"{name} compiled"]
+        row(f"`{name}` run: transfers ({calls}) x one call / run", share, "share")
+        row(f"`{name}` run, without its transfers", (walls[f"{name} compiled"]
+            - 1e-3 * bound[f"{name}_ms"] * calls) / floor, "x floor")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()

@@ -12,7 +12,10 @@ shared and noisy):
   the compiled kernels (``skillsim.kernels``, the default) and on the Python reference path
   (``SKILLSIM_KERNELS=python``), so that the kernels show what they earn;
 * 16 ``skill`` trials of 20 s (left and right hands) as one batch (``skillsim.batch``),
-  per trial, against the same trials one after another;
+  per trial, against the same trials one after another; and the batch with SkillNet's
+  judgements of a sample's windows in one batched pass (the rejected alternative: its
+  float32 rows differ from single passes in the last bits), its time and how far its
+  figures move from the trials alone;
 * what bounds the runs: the device-and-hand model's own ``mj_step(m, d, n)``, one call of
   each transfer and one SkillNet judgement, and the transfers a 60 s run makes.
 
@@ -31,6 +34,7 @@ import time
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import mujoco
+import numpy as np
 import torch
 from timing import best_of
 
@@ -39,7 +43,14 @@ from skillsim.batch import BatchSession
 from skillsim.guidance import load_skillnet
 from skillsim.resources import model_path
 from skillsim.session import Session, trial_config
-from skillsim.transfer import PaperTransferConfig, SkillTransferConfig, make_transfer
+from skillsim.skillnet.model import judge
+from skillsim.trace import summary
+from skillsim.transfer import (
+    PaperTransferConfig,
+    SkillTransferConfig,
+    Transfer,
+    make_transfer,
+)
 
 RUNS = ("none", "damping", "skill", "paper")
 #: issue 22's goals, per physics step as a multiple of the floor
@@ -54,28 +65,65 @@ def run_seconds(guidance: str, seconds: float, compiled: bool) -> float:
     return Session(config).run().wall_seconds
 
 
-def batch_configs(count: int = 16, seconds: float = 20.0) -> list:
-    """``count`` ``skill`` trials of ``seconds`` s, left and right hands, a seed each."""
+def batch_configs(count: int = 16, seconds: float = 20.0, policies=("skill",)) -> list:
+    """``count`` trials of ``seconds`` s, left and right hands, a seed each, the
+    ``policies`` in turn."""
     return [
         trial_config("squiggly", ("left", "right")[k % 2], seed=k, duration_s=seconds,
-                     guidance="skill")
+                     guidance=policies[k // 2 % len(policies)])
         for k in range(count)
     ]  # fmt: skip
 
 
-def batched_seconds(configs: list) -> float:
+def batched_seconds(configs: list, outcomes: list | None = None) -> float:
+    """Wall time of ``configs`` as one batch, s (their traces appended to ``outcomes``)."""
     kernels.use(True)
     started = time.perf_counter()
-    BatchSession(configs).run()
-    return time.perf_counter() - started
+    ended = BatchSession(configs).run()
+    wall = time.perf_counter() - started
+    if outcomes is not None:
+        outcomes += ended
+    return wall
 
 
-def one_by_one_seconds(configs: list) -> float:
+def one_by_one_seconds(configs: list, outcomes: list | None = None) -> float:
+    """Wall time of ``configs`` run one after another, s."""
     kernels.use(True)
     started = time.perf_counter()
-    for config in configs:
-        Session(config).run()
-    return time.perf_counter() - started
+    ended = [Session(config).run() for config in configs]
+    wall = time.perf_counter() - started
+    if outcomes is not None:
+        outcomes += ended
+    return wall
+
+
+def batched_pass(transfer: Transfer, windows: np.ndarray) -> np.ndarray:
+    """P(expert) (B,) of windows (B, T, 3) m in one batched SkillNet pass."""
+    batch = torch.as_tensor(np.asarray(windows).transpose(0, 2, 1), dtype=torch.float32)
+    return judge(transfer.model, batch).double().numpy()
+
+
+def batched_judgements_seconds(configs: list, outcomes: list | None = None) -> float:
+    """:func:`batched_seconds` with each transfer call's judgements in one batched pass."""
+    single = Transfer.expert_probabilities
+    Transfer.expert_probabilities = batched_pass
+    try:
+        return batched_seconds(configs, outcomes)
+    finally:
+        Transfer.expert_probabilities = single
+
+
+def largest_change(moved: list, alone: list) -> float:
+    """The largest relative difference of a summary figure between two lists of traces."""
+    largest = 0.0
+    for one, other in zip(moved, alone, strict=True):
+        figures = summary(one)
+        for key, value in summary(other).items():
+            if key in ("wall_seconds", "realtime_factor") or not isinstance(value, float):
+                continue
+            if np.isfinite(value) and value != 0:
+                largest = max(largest, abs(figures[key] - value) / abs(value))
+    return largest
 
 
 def median_ms(call, repeats: int = 30) -> float:
@@ -151,17 +199,27 @@ def main() -> None:
                 lambda g=guidance, c=compiled: run_seconds(g, args.seconds, c)
             )
     variants["batch"] = lambda: batched_seconds(configs)
+    variants["batched judgements"] = lambda: batched_judgements_seconds(configs)
     variants["one by one"] = lambda: one_by_one_seconds(configs)
-    run_seconds("skill", 1.0, True)  # the kernels loaded (compiled once per install)
+    run_seconds("skill", 4.0, True)  # the kernels loaded (compiled once per install)
     walls = best_of(args.repeats, variants)
     floor = walls["floor"]
     bound = bounds(args.seconds)
+    alone, batched, judged = [], [], []
+    one_by_one_seconds(configs, alone)
+    batched_seconds(configs, batched)
+    batched_judgements_seconds(configs, judged)
+    mixed = batch_configs(policies=("skill", "fading:skill"))
+    mixed_alone, mixed_judged = [], []
+    one_by_one_seconds(mixed, mixed_alone)
+    batched_judgements_seconds(mixed, mixed_judged)
     kernels.use(None)
 
     def row(name: str, value: float, unit: str, goal: float | None = None) -> None:
         verdict = "" if goal is None else ("met" if value <= goal else "NOT met")
         goal_text = "" if goal is None else f"<= {goal:g}"
-        print(f"{name:62s} {value:9.2f} {unit:8s} {goal_text:>8s} {verdict:>8s}")
+        shown = f"{value:9.2e}" if 0 < abs(value) < 0.01 else f"{value:9.2f}"
+        print(f"{name:62s} {shown} {unit:8s} {goal_text:>8s} {verdict:>8s}")
 
     print(f"# skillsim floor benchmark · {platform.processor() or platform.machine()} · "
           f"{os.cpu_count()} cores · mujoco {mujoco.__version__} · torch {torch.__version__} "
@@ -182,6 +240,13 @@ def main() -> None:
     row("16 `skill` trials of 20 s, one batch / one by one, per trial", ratio, "ratio",
         BATCH_GOAL)  # fmt: skip
     row("16 `skill` trials of 20 s, one by one", walls["one by one"], "s")
+    row("  the batch: largest relative change of a figure", largest_change(batched, alone), "")
+    row("  batched judgements: one batch / one by one, per trial",
+        walls["batched judgements"] / walls["one by one"], "ratio")  # fmt: skip
+    row("  batched judgements: largest relative change of a figure",
+        largest_change(judged, alone), "")  # fmt: skip
+    row("  the same, 16 trials of `skill` and `fading:skill`",
+        largest_change(mixed_judged, mixed_alone), "")  # fmt: skip
     row("one `skill` transfer (guide), 600-sample window", bound["skill_ms"], "ms")
     row("one `paper` transfer (guide), 600-sample window", bound["paper_ms"], "ms")
     row("one SkillNet judgement, one window", bound["judge_ms"], "ms")

@@ -12,8 +12,8 @@ for bit (``tests/test_kernels.py`` compares both on fixed seeds).
 The Python path stays the reference (``skillsim.session``, ``skillsim.batch``,
 ``skillsim.transfer``). The kernels are used where numba is installed, unless
 ``$SKILLSIM_KERNELS`` is ``python`` (or :func:`use` says otherwise). Compiled code is cached
-on disk by numba (``$NUMBA_CACHE_DIR``, else beside this file or in the user's cache), so a
-process compiles them once per install (about 5 s) and later ones load them in a fraction
+on disk by numba (``$NUMBA_CACHE_DIR``, else beside this file or in the user's cache), so
+they are compiled once per install (about 5 s) and later processes load them in a fraction
 of a second.
 
 What runs compiled:
@@ -35,7 +35,6 @@ import ctypes
 import os
 from pathlib import Path
 
-import mujoco
 import numpy as np
 
 try:
@@ -97,7 +96,10 @@ def enabled() -> bool:
 
 def _library() -> ctypes.CDLL:
     """The ``libmujoco`` that the ``mujoco`` package loaded (loading it again gives the same
-    library: one copy of MuJoCo in the process)."""
+    library: one copy of MuJoCo in the process). Imported here, not with the module: the
+    skill transfer uses the kernels and stays apart from the simulator."""
+    import mujoco
+
     folder = Path(mujoco.__file__).parent
     candidates = sorted(folder.glob("libmujoco.so*")) + sorted(folder.glob("libmujoco*.dylib"))
     candidates += sorted(folder.glob("mujoco*.dll"))

@@ -13,6 +13,7 @@ from pathlib import Path
 import pytest
 import torch
 
+from skillsim import kernels
 from skillsim.batch import BatchSession
 from skillsim.session import Session, trial_config
 from skillsim.trace import summary
@@ -46,9 +47,17 @@ def assert_figures(figures: dict, recorded: dict) -> None:
             assert figures[key] == pytest.approx(value, rel=1e-6, abs=1e-12), key
 
 
+@pytest.mark.parametrize("compiled", [True, False], ids=["kernels", "python"])
 @pytest.mark.parametrize("policy", POLICIES)
-def test_a_seed_gives_the_figures_it_gave(policy):
-    assert_figures(summary(Session(config(policy)).run()), recorded(policy))
+def test_a_seed_gives_the_figures_it_gave(policy, compiled):
+    """On the compiled kernels (the default) and on the Python reference path."""
+    if compiled and not kernels.available():
+        pytest.skip("numba is not installed")
+    kernels.use(compiled)
+    try:
+        assert_figures(summary(Session(config(policy)).run()), recorded(policy))
+    finally:
+        kernels.use(None)
 
 
 def test_a_batch_gives_the_figures_each_run_gave():

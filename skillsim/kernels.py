@@ -169,7 +169,9 @@ if numba is not None:
 
         return signature, codegen
 
-    jit = numba.njit(cache=True, nogil=False, error_model="numpy")
+    #: cached on disk, no fast-math (IEEE arithmetic, in the order written), the GIL released
+    #: while a kernel runs (each session steps its own mjData: threads run side by side)
+    jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 else:  # the decorated functions below stay plain Python (never called: enabled() is False)
 
     def jit(function):

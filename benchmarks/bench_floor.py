@@ -4,8 +4,9 @@
     python benchmarks/bench_floor.py [--repeats 3] [--seconds 60]
 
 Prints one table, each goal of issue 22 beside its figure. Every variant runs interleaved
-with the floor, ``--repeats`` rounds, and each figure is the best round (the machines are
-shared and noisy):
+with the floor, ``--repeats`` rounds: each run between two of the floor's, its ratio to
+their mean, and the best round's ratio is the figure (the machines are shared and noisy,
+and their speed drifts):
 
 * per physics step, as a multiple of the floor, a 60 s left-hand ``squiggly`` run unguided,
   under servo-rate impedance (``damping``), with ``skill`` and with ``paper`` guidance: on
@@ -16,8 +17,9 @@ shared and noisy):
   judgements of a sample's windows in one batched pass (the rejected alternative: its
   float32 rows differ from single passes in the last bits), its time and how far its
   figures move from the trials alone;
-* what bounds the runs: the device-and-hand model's own ``mj_step(m, d, n)``, one call of
-  each transfer and one SkillNet judgement, and the transfers a 60 s run makes.
+* what bounds the runs: the device-and-hand model's own ``mj_step(m, d, n)``; one call of
+  each transfer and one SkillNet judgement; in a ``skill`` and a ``paper`` run, the share
+  of the wall time its transfers take (timed inside the run) and the rest per physics step.
 
 The env against Gymnasium's ``Reacher-v5``: ``benchmarks/bench_env.py``; the default
 ``skillsim course`` and ``skillsim validate``: ``bench_course.py`` and ``bench_validate.py``.
@@ -36,7 +38,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import mujoco
 import numpy as np
 import torch
-from timing import best_of
+from timing import best_of, best_ratios
 
 from skillsim import kernels, mentors
 from skillsim.batch import BatchSession
@@ -53,6 +55,25 @@ from skillsim.transfer import (
 )
 
 RUNS = ("none", "damping", "skill", "paper")
+#: the mixed batch of ``tests/test_batch.py`` (a scenario, a hand, a policy; seeds 0-10, 21 s)
+MIXED_BATCH = [
+    trial_config(task, hand, guidance=policy, seed=seed, duration_s=21.0)
+    for seed, (task, hand, policy) in enumerate(
+        [
+            ("squiggly", "left", "skill"),
+            ("squiggly", "right", "skill"),
+            ("circle", "left", "paper"),
+            ("squiggly", "left", "paper"),
+            ("squiggly", "right", "damping"),
+            ("circle", "left", "canceller"),
+            ("squiggly", "right", "canceller"),
+            ("squiggly", "left", "fixture"),
+            ("squiggly", "right", "random"),
+            ("circle", "right", "none"),
+            ("squiggly", "left", "fading:skill"),
+        ]
+    )
+]
 #: issue 22's goals, per physics step as a multiple of the floor
 GOALS = {"none": 1.6, "damping": 2.0, "skill": 4.0, "paper": 6.0}
 BATCH_GOAL = 0.4
@@ -65,12 +86,11 @@ def run_seconds(guidance: str, seconds: float, compiled: bool) -> float:
     return Session(config).run().wall_seconds
 
 
-def batch_configs(count: int = 16, seconds: float = 20.0, policies=("skill",)) -> list:
-    """``count`` trials of ``seconds`` s, left and right hands, a seed each, the
-    ``policies`` in turn."""
+def batch_configs(count: int = 16, seconds: float = 20.0) -> list:
+    """``count`` ``skill`` trials of ``seconds`` s, left and right hands, a seed each."""
     return [
         trial_config("squiggly", ("left", "right")[k % 2], seed=k, duration_s=seconds,
-                     guidance=policies[k // 2 % len(policies)])
+                     guidance="skill")
         for k in range(count)
     ]  # fmt: skip
 
@@ -136,9 +156,12 @@ def median_ms(call, repeats: int = 30) -> float:
     return 1e3 * statistics.median(times)
 
 
-def bounds(seconds: float) -> dict[str, float]:
+def bounds(seconds: float, floor) -> dict[str, float]:
     """One call of each transfer and one SkillNet judgement on a 600-sample window of a
-    left-hand run, ms; and how many transfers a run of ``seconds`` s makes with each."""
+    left-hand run (median, ms); and, in a ``skill`` and a ``paper`` run of ``seconds`` s,
+    how many transfers it makes, the share of its wall time they take, and the rest per
+    physics step as a multiple of the floor (``floor()``'s wall time, timed before and after
+    the run)."""
     kernels.use(True)
     model = load_skillnet(None)
     mentor = mentors.load("squiggly-expert", model.config.window)
@@ -146,27 +169,32 @@ def bounds(seconds: float) -> dict[str, float]:
     window = trace.measured[-model.config.window :]
     skill = make_transfer(model, mentor, SkillTransferConfig())
     paper = make_transfer(model, mentor, PaperTransferConfig())
-    counts = {}
-    for name in ("skill", "paper"):
-        config = trial_config("squiggly", "left", seed=1, duration_s=seconds, guidance=name)
-        session = Session(config)
-        calls = [0]
-        guide = session.policy.transfer.guide
-
-        def counted(trainee, guide=guide, calls=calls):
-            calls[0] += 1
-            return guide(trainee)
-
-        session.policy.transfer.guide = counted
-        session.run()
-        counts[name] = calls[0]
-    return {
+    figures = {
         "skill_ms": median_ms(lambda: skill.guide(window)),
         "paper_ms": median_ms(lambda: paper.guide(window)),
         "judge_ms": median_ms(lambda: skill.expert_probability(window), 100),
-        "skill_calls": counts["skill"],
-        "paper_calls": counts["paper"],
     }
+    for name in ("skill", "paper"):
+        config = trial_config("squiggly", "left", seed=1, duration_s=seconds, guidance=name)
+        session = Session(config)
+        spent = [0, 0.0]  # calls, seconds
+        guide = session.policy.transfer.guide
+
+        def timed(trainee, guide=guide, spent=spent):
+            started = time.perf_counter()
+            result = guide(trainee)
+            spent[0] += 1
+            spent[1] += time.perf_counter() - started
+            return result
+
+        session.policy.transfer.guide = timed
+        before = floor()
+        wall = session.run().wall_seconds
+        after = floor()
+        figures[f"{name}_calls"] = spent[0]
+        figures[f"{name}_share"] = spent[1] / wall
+        figures[f"{name}_rest"] = (wall - spent[1]) / (0.5 * (before + after))
+    return figures
 
 
 def main() -> None:
@@ -192,24 +220,28 @@ def main() -> None:
         return timed
 
     configs = batch_configs()
-    variants = {"floor": native(scene, scene_data), "hand": native(hand_model, hand_data)}
+    variants = {"hand": native(hand_model, hand_data)}
     for guidance in RUNS:
         for compiled in (True, False):
             variants[f"{guidance} {'compiled' if compiled else 'python'}"] = (
                 lambda g=guidance, c=compiled: run_seconds(g, args.seconds, c)
             )
-    variants["batch"] = lambda: batched_seconds(configs)
-    variants["batched judgements"] = lambda: batched_judgements_seconds(configs)
-    variants["one by one"] = lambda: one_by_one_seconds(configs)
     run_seconds("skill", 4.0, True)  # the kernels loaded (compiled once per install)
-    walls = best_of(args.repeats, variants)
-    floor = walls["floor"]
-    bound = bounds(args.seconds)
+    ratios, floor = best_ratios(args.repeats, native(scene, scene_data), variants)
+    walls = best_of(
+        args.repeats,
+        {
+            "batch": lambda: batched_seconds(configs),
+            "batched judgements": lambda: batched_judgements_seconds(configs),
+            "one by one": lambda: one_by_one_seconds(configs),
+        },
+    )
+    bound = bounds(args.seconds, native(scene, scene_data))
     alone, batched, judged = [], [], []
     one_by_one_seconds(configs, alone)
     batched_seconds(configs, batched)
     batched_judgements_seconds(configs, judged)
-    mixed = batch_configs(policies=("skill", "fading:skill"))
+    mixed = MIXED_BATCH
     mixed_alone, mixed_judged = [], []
     one_by_one_seconds(mixed, mixed_alone)
     batched_judgements_seconds(mixed, mixed_judged)
@@ -229,13 +261,13 @@ def main() -> None:
           f"mj_step(m, d, n) on models/scene.xml")  # fmt: skip
     print(f"{'measure':62s} {'value':>9s} {'unit':8s} {'goal':>8s}")
     row("floor: mj_step(m, d, n) on scene.xml, per physics step", 1e6 * floor / steps, "us")
-    row("device + hand model, mj_step(m, d, n), per physics step", walls["hand"] / floor, "x floor")
+    row("device + hand model, mj_step(m, d, n), per physics step", ratios["hand"], "x floor")
     names = {"none": "unguided", "damping": "servo-rate impedance (damping)"}
     for guidance in RUNS:
         label = names.get(guidance, f"`{guidance}` guidance")
-        row(f"{label}, compiled", walls[f"{guidance} compiled"] / floor, "x floor",
+        row(f"{label}, compiled", ratios[f"{guidance} compiled"], "x floor",
             GOALS[guidance])  # fmt: skip
-        row(f"{label}, Python reference path", walls[f"{guidance} python"] / floor, "x floor")
+        row(f"{label}, Python reference path", ratios[f"{guidance} python"], "x floor")
     ratio = walls["batch"] / walls["one by one"]
     row("16 `skill` trials of 20 s, one batch / one by one, per trial", ratio, "ratio",
         BATCH_GOAL)  # fmt: skip
@@ -245,17 +277,16 @@ def main() -> None:
         walls["batched judgements"] / walls["one by one"], "ratio")  # fmt: skip
     row("  batched judgements: largest relative change of a figure",
         largest_change(judged, alone), "")  # fmt: skip
-    row("  the same, 16 trials of `skill` and `fading:skill`",
+    row("  the same, the 11 mixed trials of tests/test_batch.py",
         largest_change(mixed_judged, mixed_alone), "")  # fmt: skip
     row("one `skill` transfer (guide), 600-sample window", bound["skill_ms"], "ms")
     row("one `paper` transfer (guide), 600-sample window", bound["paper_ms"], "ms")
     row("one SkillNet judgement, one window", bound["judge_ms"], "ms")
     for name in ("skill", "paper"):
-        calls = bound[f"{name}_calls"]
-        share = 1e-3 * bound[f"{name}_ms"] * calls / walls[f"{name} compiled"]
-        row(f"`{name}` run: transfers ({calls}) x one call / run", share, "share")
-        row(f"`{name}` run, without its transfers", (walls[f"{name} compiled"]
-            - 1e-3 * bound[f"{name}_ms"] * calls) / floor, "x floor")  # fmt: skip
+        row(f"`{name}` run: its {bound[f'{name}_calls']} transfers' share of its wall time",
+            bound[f"{name}_share"], "share")  # fmt: skip
+        row(f"`{name}` run without its transfers, per physics step", bound[f"{name}_rest"],
+            "x floor")  # fmt: skip
 
 
 if __name__ == "__main__":

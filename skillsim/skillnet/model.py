@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+from collections.abc import Callable
 
 import numpy as np
 import torch
@@ -142,12 +143,24 @@ class SkillNet(nn.Module):
                 f"SkillNet expects windows of shape (B, {c.channels}, {c.window}), "
                 f"got {tuple(x.shape)}"
             )
-        spectrum = fft_block(x, c.log_floor_m)
-        f1 = self.block1(spectrum)
-        f2 = self.block2(f1) + f1
-        f3 = self.block3(f2)
-        latent = torch.relu(self.dense(f3.flatten(1)))
-        logits = self.head(latent)
+        return self.layers(x, _call, _call)
+
+    def layers(
+        self,
+        x: torch.Tensor,
+        block: Callable[[nn.Sequential, torch.Tensor], torch.Tensor],
+        linear: Callable[[nn.Linear, torch.Tensor], torch.Tensor],
+    ) -> SkillNetOutput:
+        """The network on windows ``x`` (B, 3, N) m, each BatchNorm -> Conv1d -> ReLU block
+        applied by ``block(layers, h)`` and each dense layer by ``linear(layer, h)`` (the
+        modules themselves in :meth:`forward`, torch's functional ops in
+        :func:`eval_forward`)."""
+        spectrum = fft_block(x, self.config.log_floor_m)
+        f1 = block(self.block1, spectrum)
+        f2 = block(self.block2, f1) + f1
+        f3 = block(self.block3, f2)
+        latent = torch.relu(linear(self.dense, f3.flatten(1)))
+        logits = linear(self.head, latent)
         return SkillNetOutput(
             logits=logits,
             probs=torch.softmax(logits, dim=-1),
@@ -155,6 +168,11 @@ class SkillNet(nn.Module):
             features=(f1, f2, f3),
             spectrum=spectrum,
         )
+
+
+def _call(layer: nn.Module, h: torch.Tensor) -> torch.Tensor:
+    """``layer(h)``: a module applied as it is."""
+    return layer(h)
 
 
 @limited()
@@ -172,20 +190,12 @@ def eval_forward(model: SkillNet, x: torch.Tensor) -> SkillNetOutput:
     the same kernels in the same order, without ``nn.Module``'s dispatch (a guided run
     passes thousands of windows). Records gradients where the caller does; the caller
     chooses the threads (``threads.limited``)."""
-    spectrum = fft_block(x, model.config.log_floor_m)
-    f1 = _eval_block(model.block1, spectrum)
-    f2 = _eval_block(model.block2, f1) + f1
-    f3 = _eval_block(model.block3, f2)
-    dense, head = model.dense, model.head
-    latent = torch.relu(nn.functional.linear(f3.flatten(1), dense.weight, dense.bias))
-    logits = nn.functional.linear(latent, head.weight, head.bias)
-    return SkillNetOutput(
-        logits=logits,
-        probs=torch.softmax(logits, dim=-1),
-        latent=latent,
-        features=(f1, f2, f3),
-        spectrum=spectrum,
-    )
+    return model.layers(x, _eval_block, _eval_linear)
+
+
+def _eval_linear(layer: nn.Linear, h: torch.Tensor) -> torch.Tensor:
+    """A dense layer on ``h``, functionally."""
+    return nn.functional.linear(h, layer.weight, layer.bias)
 
 
 def _eval_block(layers: nn.Sequential, h: torch.Tensor) -> torch.Tensor:

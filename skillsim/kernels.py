@@ -11,7 +11,8 @@ for bit (``tests/test_kernels.py`` compares both on fixed seeds).
 
 The Python path stays the reference (``skillsim.session``, ``skillsim.batch``,
 ``skillsim.transfer``). The kernels are used where numba is installed, unless
-``$SKILLSIM_KERNELS`` is ``python`` (or :func:`use` says otherwise). Compiled code is cached
+``$SKILLSIM_KERNELS`` is ``python`` (or :func:`use` says otherwise); numba is imported when
+a kernel is first needed (:func:`enabled`), not with skillsim. Compiled code is cached
 on disk by numba (``$NUMBA_CACHE_DIR``, else beside this file or in the user's cache), so
 they are compiled once per install (about 5 s) and later processes load them in a fraction
 of a second.
@@ -32,18 +33,12 @@ policy) runs on the Python path.
 from __future__ import annotations
 
 import ctypes
+import importlib.util
 import os
+import threading
 from pathlib import Path
 
 import numpy as np
-
-try:
-    import numba
-    from llvmlite import ir
-    from numba import types
-    from numba.extending import intrinsic
-except ImportError:  # the Python path only
-    numba = None
 
 #: ``$SKILLSIM_KERNELS=python`` keeps every run on the reference path
 ENVIRONMENT = "SKILLSIM_KERNELS"
@@ -71,11 +66,14 @@ SKILL_STATE = (
 )
 
 _chosen: bool | None = None
+_built = False
+_building = threading.Lock()
 
 
 def available() -> bool:
-    """Whether the kernels can run here (numba installed)."""
-    return numba is not None
+    """Whether the kernels can run here (numba installed; imported only when a kernel is
+    first needed, :func:`enabled`)."""
+    return importlib.util.find_spec("numba") is not None
 
 
 def use(compiled: bool | None) -> None:
@@ -88,10 +86,15 @@ def use(compiled: bool | None) -> None:
 
 
 def enabled() -> bool:
-    """Whether the loop runs on the compiled kernels now (see :func:`use`)."""
+    """Whether the loop runs on the compiled kernels now (see :func:`use`); the first time
+    it does, the kernels are made ready (numba imported, compiled or loaded from its cache)."""
     if _chosen is not None:
-        return _chosen
-    return available() and os.environ.get(ENVIRONMENT, "").strip().lower() != "python"
+        on = _chosen
+    else:
+        on = available() and os.environ.get(ENVIRONMENT, "").strip().lower() != "python"
+    if on and not _built:
+        _build()
+    return on
 
 
 def _library() -> ctypes.CDLL:
@@ -138,47 +141,14 @@ def calls() -> MuJoCoCalls:
     return _calls
 
 
-if numba is not None:
-    _word = ir.IntType(64)
-
-    @intrinsic
-    def _call_model_data(typingctx, function, model, data):
-        """``function(model, data)``: a ``void f(const mjModel*, mjData*)`` at an address."""
-        signature = types.void(function, model, data)  # integers: i64 in LLVM
-
-        def codegen(context, builder, sig, args):
-            address, m, d = args
-            kind = ir.FunctionType(ir.VoidType(), [_word, _word])
-            builder.call(builder.inttoptr(address, kind.as_pointer()), [m, d])
-            return context.get_dummy_value()
-
-        return signature, codegen
-
-    @intrinsic
-    def _call_jac_site(typingctx, function, model, data, jacp, site):
-        """``mj_jacSite(model, data, jacp, NULL, site)`` at an address."""
-        signature = types.void(function, model, data, jacp, site)
-
-        def codegen(context, builder, sig, args):
-            address, m, d, jac, index = args
-            kind = ir.FunctionType(ir.VoidType(), [_word, _word, _word, _word, ir.IntType(32)])
-            site32 = builder.trunc(index, ir.IntType(32))
-            null = ir.Constant(_word, 0)
-            builder.call(builder.inttoptr(address, kind.as_pointer()), [m, d, jac, null, site32])
-            return context.get_dummy_value()
-
-        return signature, codegen
-
-    #: cached on disk, no fast-math (IEEE arithmetic, in the order written), the GIL released
-    #: while a kernel runs (each session steps its own mjData: threads run side by side)
-    jit = numba.njit(cache=True, nogil=True, error_model="numpy")
-else:  # the decorated functions below stay plain Python (never called: enabled() is False)
-
-    def jit(function):
-        return function
+def _call_model_data(function, model, data):
+    """Replaced by its intrinsic in :func:`_build` (the kernels only run compiled)."""
+    raise RuntimeError("the kernels run compiled: skillsim.kernels.enabled() builds them")
 
 
-@jit
+_call_jac_site = _call_model_data
+
+
 def hand_period(step, model, data, hand_ctrl, rows):
     """Step ``rows`` (steps, 3) physics steps, each with the hand actuators' commands
     ``hand_ctrl`` (a (3,) view of ``data.ctrl``) set to its row: ``Session.step_unguided``."""
@@ -189,7 +159,6 @@ def hand_period(step, model, data, hand_ctrl, rows):
         _call_model_data(step, model, data)
 
 
-@jit
 def servo_period(
     functions,
     model,
@@ -313,7 +282,6 @@ def servo_period(
     return failed
 
 
-@jit
 def _skill_force(state, ex, ey, ez, vx, vy, vz, dt):
     """``SkillGuidance.servo_force`` and its energy tank on ``state`` (``SKILL_STATE``)."""
     if state[0] == 0.0:
@@ -343,7 +311,6 @@ def _skill_force(state, ex, ey, ez, vx, vy, vz, dt):
     return fx, fy, fz
 
 
-@jit
 def descend(x, centre, jerk, step, bound, count):
     """``count`` projected gradient steps of the ``skill`` transfer on one window, in place:
     x <- P(x - step grad J(x) / jerk), grad J = 2 D3^T D3 x along time, P the projection of
@@ -378,3 +345,58 @@ def descend(x, centre, jerk, step, bound, count):
             scale = min(1.0, bound / max(np.sqrt(squared), 1e-300))
             for a in range(3):
                 x[t, a] = centre[t, a] + x[t, a] * scale
+
+
+def _build() -> None:
+    """Import numba and replace this module's kernels (plain Python until then) by their
+    compiled dispatchers: cached on disk, no fast-math (IEEE arithmetic, in the order
+    written), the GIL released while a kernel runs (each session steps its own mjData:
+    threads run side by side). Two intrinsics call C functions at addresses passed as
+    integers."""
+    global _built, _call_model_data, _call_jac_site, _skill_force
+    global hand_period, servo_period, descend
+    with _building:
+        if _built:
+            return
+        import numba
+        from llvmlite import ir
+        from numba import types
+        from numba.extending import intrinsic
+
+        word = ir.IntType(64)
+
+        @intrinsic
+        def call_model_data(typingctx, function, model, data):
+            """``function(model, data)``: a ``void f(const mjModel*, mjData*)``."""
+            signature = types.void(function, model, data)  # integers: i64 in LLVM
+
+            def codegen(context, builder, sig, args):
+                address, m, d = args
+                kind = ir.FunctionType(ir.VoidType(), [word, word])
+                builder.call(builder.inttoptr(address, kind.as_pointer()), [m, d])
+                return context.get_dummy_value()
+
+            return signature, codegen
+
+        @intrinsic
+        def call_jac_site(typingctx, function, model, data, jacp, site):
+            """``mj_jacSite(model, data, jacp, NULL, site)``."""
+            signature = types.void(function, model, data, jacp, site)
+
+            def codegen(context, builder, sig, args):
+                address, m, d, jac, index = args
+                kind = ir.FunctionType(ir.VoidType(), [word, word, word, word, ir.IntType(32)])
+                site32 = builder.trunc(index, ir.IntType(32))
+                null = ir.Constant(word, 0)
+                builder.call(
+                    builder.inttoptr(address, kind.as_pointer()), [m, d, jac, null, site32]
+                )
+                return context.get_dummy_value()
+
+            return signature, codegen
+
+        jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+        _call_model_data, _call_jac_site = call_model_data, call_jac_site
+        _skill_force = jit(_skill_force)
+        hand_period, servo_period, descend = jit(hand_period), jit(servo_period), jit(descend)
+        _built = True

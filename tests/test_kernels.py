@@ -4,6 +4,8 @@ stays the reference: on fixed seeds, the same trace to 1e-9 (in fact bit for bit
 from __future__ import annotations
 
 import dataclasses
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -121,3 +123,12 @@ def test_the_environment_variable_keeps_runs_on_the_python_path(monkeypatch, pat
     assert not kernels.enabled()
     monkeypatch.setenv(kernels.ENVIRONMENT, "")
     assert kernels.enabled()
+    assert hasattr(kernels.servo_period, "signatures")  # numba's dispatcher, not Python
+
+
+def test_importing_skillsim_does_not_import_numba():
+    """numba is imported when a kernel is first needed, not by ``import skillsim`` (a
+    command that only checks its arguments does not pay for it)."""
+    code = "import sys, skillsim; print('numba' in sys.modules)"
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.stdout.strip() == "False", result.stderr

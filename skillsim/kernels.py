@@ -160,96 +160,38 @@ def hand_period(step, model, data, hand_ctrl, rows):
 
 
 def servo_period(
-    functions,
-    model,
-    data,
-    tip,
-    jacp,
-    ctrl,
-    hand_ctrl,
-    wiring,
-    servo_law,
-    rows,
-    noise,
-    law,
-    servo,
-    encoder,
-    skill,
-    totals,
-):
+    functions, model, data, tip, jacp, ctrl, hand_ctrl, wiring, servo_law, rows, noise, law,
+    servo, encoder, skill, totals,
+):  # fmt: skip
     """One sample period under a servo command: ``Session._step_guided`` on doubles.
 
-    Args:
-        functions: (3,) addresses of mj_step1, mj_step2 and mj_jacSite (``MuJoCoCalls``).
-        model, data: the ``mjModel`` and ``mjData`` addresses.
-        tip: the tip site's position, a (3,) view of ``data.site_xpos``, m.
-        jacp: (3, nv) buffer for ``mj_jacSite``.
-        ctrl, hand_ctrl: ``data.ctrl`` and the hand actuators' (3,) view of it.
-        wiring: (7,) ints: the tip site's id, the motors' ctrl indices (3), the Jacobian's
-            columns of the yaw, shoulder and elbow joints (3).
-        servo_law: the servo-rate law added to the command's (``SERVO_*``).
-        rows: the hand's commands (steps, 3) m; noise: the encoder noise (steps, 3) m.
-        law: the command's 12 floats (``session.servo_law``).
-        servo: (5,) encoder resolution m, velocity filter gain, force limit N, sim_dt s,
-            whether the encoder has a last reading (1.0) or starts afresh (0.0).
-        encoder: (6,) last encoder reading m and filtered velocity m/s, in and out.
-        skill: the ``skill`` law's state (``SKILL_STATE``), in and out (unused otherwise).
-        totals: (5,) the sum of the forces (3) N and the energy fed in J (out), the peak
-            force N (in and out); on failure totals[0:3] is the step's force command.
-    Returns:
-        -1, or the step at which the force command was not finite (the period stops
-        there, after that step's mj_step1, as the Python path raises).
-    """
+    ``functions``: the addresses of mj_step1, mj_step2, mj_jacSite (``MuJoCoCalls.servo``);
+    ``model``, ``data``: the addresses of mjModel and mjData; ``tip``: the tip site's (3,)
+    view of ``data.site_xpos``; ``jacp``: the (3, nv) buffer of ``mj_jacSite``; ``ctrl``,
+    ``hand_ctrl``: ``data.ctrl`` and the hand's (3,) view of it; ``wiring``:
+    ``Device.wiring``; ``servo_law``: ``SERVO_*``; ``rows``, ``noise``: the hand's commands
+    and the encoder noise, (steps, 3) m; ``law``: ``session.servo_law``'s 12 floats;
+    ``servo``: resolution m, filter gain, force limit N, sim_dt s, whether the encoder has a
+    last reading (in and out); ``encoder``: last reading m and velocity m/s (in and out);
+    ``skill``: ``SKILL_STATE`` (in and out); ``totals``: the forces' sum N and the energy J
+    (out), the peak force N (in and out), and on failure the force command in [0:3].
+    Returns -1, or the step whose force command was not finite (stopped after its
+    mj_step1, where the Python path raises)."""
     step1, step2, jac_site = functions[0], functions[1], functions[2]
-    site, m0, m1, m2, da, db, dc = (
-        wiring[0],
-        wiring[1],
-        wiring[2],
-        wiring[3],
-        wiring[4],
-        wiring[5],
-        wiring[6],
-    )
-    kx, ky, kz, rx, ry, rz, bx, by, bz, ox, oy, oz = (
-        law[0],
-        law[1],
-        law[2],
-        law[3],
-        law[4],
-        law[5],
-        law[6],
-        law[7],
-        law[8],
-        law[9],
-        law[10],
-        law[11],
-    )
-    resolution, alpha, limit, sim_dt = servo[0], servo[1], servo[2], servo[3]
-    started = servo[4] > 0.0
-    lx, ly, lz, vx, vy, vz = encoder[0], encoder[1], encoder[2], encoder[3], encoder[4], encoder[5]
-    peak = totals[4]
+    sim_dt, limit, started = servo[3], servo[2], servo[4] > 0.0
     tx = ty = tz = energy = 0.0
-    jac = jacp.ctypes.data
-    failed = -1
+    peak, failed = totals[4], -1
     for k in range(rows.shape[0]):
         _call_model_data(step1, model, data)
-        ex, ey, ez = tip[0], tip[1], tip[2]
-        if resolution > 0:
-            ex = np.rint(ex / resolution) * resolution
-            ey = np.rint(ey / resolution) * resolution
-            ez = np.rint(ez / resolution) * resolution
-        ex, ey, ez = ex + noise[k, 0], ey + noise[k, 1], ez + noise[k, 2]
+        ex, ey, ez = _read_encoder(tip, noise, k, servo[0])
         if started:
-            vx = vx + alpha * ((ex - lx) / sim_dt - vx)
-            vy = vy + alpha * ((ey - ly) / sim_dt - vy)
-            vz = vz + alpha * ((ez - lz) / sim_dt - vz)
+            _filter_velocity(encoder, ex, ey, ez, servo[1], sim_dt)
         else:
-            vx = vy = vz = 0.0
+            encoder[3], encoder[4], encoder[5] = 0.0, 0.0, 0.0
             started = True
-        lx, ly, lz = ex, ey, ez
-        fx = kx * (rx - ex) - bx * vx + ox
-        fy = ky * (ry - ey) - by * vy + oy
-        fz = kz * (rz - ez) - bz * vz + oz
+        encoder[0], encoder[1], encoder[2] = ex, ey, ez
+        vx, vy, vz = encoder[3], encoder[4], encoder[5]
+        fx, fy, fz = _impedance(law, ex, ey, ez, vx, vy, vz)
         if servo_law == SERVO_SKILL:
             px, py, pz = _skill_force(skill, ex, ey, ez, vx, vy, vz, sim_dt)
             fx, fy, fz = fx + px, fy + py, fz + pz
@@ -261,25 +203,54 @@ def servo_period(
         if size > limit:
             scale = limit / size
             fx, fy, fz, size = fx * scale, fy * scale, fz * scale, limit
-        _call_jac_site(jac_site, model, data, jac, site)
-        elbow = jacp[0, dc] * fx + jacp[1, dc] * fy + jacp[2, dc] * fz
-        ctrl[m0] = jacp[0, da] * fx + jacp[1, da] * fy + jacp[2, da] * fz
-        ctrl[m1] = jacp[0, db] * fx + jacp[1, db] * fy + jacp[2, db] * fz - elbow
-        ctrl[m2] = elbow
+        _call_jac_site(jac_site, model, data, jacp.ctypes.data, wiring[0])
+        _motor_torques(jacp, ctrl, wiring, fx, fy, fz)
         tx, ty, tz = tx + fx, ty + fy, tz + fz
         energy += (fx * vx + fy * vy + fz * vz) * sim_dt
         peak = max(peak, size)
-        hand_ctrl[0] = rows[k, 0]
-        hand_ctrl[1] = rows[k, 1]
-        hand_ctrl[2] = rows[k, 2]
+        hand_ctrl[0], hand_ctrl[1], hand_ctrl[2] = rows[k, 0], rows[k, 1], rows[k, 2]
         _call_model_data(step2, model, data)
-    encoder[0], encoder[1], encoder[2] = lx, ly, lz
-    encoder[3], encoder[4], encoder[5] = vx, vy, vz
     servo[4] = 1.0 if started else 0.0
     if failed < 0:
         totals[0], totals[1], totals[2] = tx, ty, tz
     totals[3], totals[4] = energy, peak
     return failed
+
+
+def _read_encoder(tip, noise, k, resolution):
+    """The encoder at step ``k``: the tip (3,) m quantised to ``resolution`` (0: none), plus
+    that step's noise."""
+    ex, ey, ez = tip[0], tip[1], tip[2]
+    if resolution > 0:
+        ex = np.rint(ex / resolution) * resolution
+        ey = np.rint(ey / resolution) * resolution
+        ez = np.rint(ez / resolution) * resolution
+    return ex + noise[k, 0], ey + noise[k, 1], ez + noise[k, 2]
+
+
+def _filter_velocity(encoder, ex, ey, ez, alpha, dt):
+    """The encoder differentiated over the step from its last reading ``encoder[0:3]`` and
+    low-passed into ``encoder[3:6]`` (gain ``alpha``)."""
+    encoder[3] = encoder[3] + alpha * ((ex - encoder[0]) / dt - encoder[3])
+    encoder[4] = encoder[4] + alpha * ((ey - encoder[1]) / dt - encoder[4])
+    encoder[5] = encoder[5] + alpha * ((ez - encoder[2]) / dt - encoder[5])
+
+
+def _impedance(law, ex, ey, ez, vx, vy, vz):
+    """F = K (r - x_enc) - B v_enc + f of ``law`` (K, r, B, f: 3 each), N."""
+    fx = law[0] * (law[3] - ex) - law[6] * vx + law[9]
+    fy = law[1] * (law[4] - ey) - law[7] * vy + law[10]
+    fz = law[2] * (law[5] - ez) - law[8] * vz + law[11]
+    return fx, fy, fz
+
+
+def _motor_torques(jacp, ctrl, wiring, fx, fy, fz):
+    """tau = J^T F into the motors' ``ctrl`` (``device.motor_torques``, the same order)."""
+    m0, m1, m2, da, db, dc = wiring[1], wiring[2], wiring[3], wiring[4], wiring[5], wiring[6]
+    elbow = jacp[0, dc] * fx + jacp[1, dc] * fy + jacp[2, dc] * fz
+    ctrl[m0] = jacp[0, da] * fx + jacp[1, da] * fy + jacp[2, da] * fz
+    ctrl[m1] = jacp[0, db] * fx + jacp[1, db] * fy + jacp[2, db] * fz - elbow
+    ctrl[m2] = elbow
 
 
 def _skill_force(state, ex, ey, ez, vx, vy, vz, dt):
@@ -353,8 +324,8 @@ def _build() -> None:
     written), the GIL released while a kernel runs (each session steps its own mjData:
     threads run side by side). Two intrinsics call C functions at addresses passed as
     integers."""
-    global _built, _call_model_data, _call_jac_site, _skill_force
-    global hand_period, servo_period, descend
+    global _built, _call_model_data, _call_jac_site, _skill_force, _read_encoder
+    global _filter_velocity, _impedance, _motor_torques, hand_period, servo_period, descend
     with _building:
         if _built:
             return
@@ -397,6 +368,8 @@ def _build() -> None:
 
         jit = numba.njit(cache=True, nogil=True, error_model="numpy")
         _call_model_data, _call_jac_site = call_model_data, call_jac_site
-        _skill_force = jit(_skill_force)
+        _skill_force, _read_encoder = jit(_skill_force), jit(_read_encoder)
+        _filter_velocity, _impedance = jit(_filter_velocity), jit(_impedance)
+        _motor_torques = jit(_motor_torques)
         hand_period, servo_period, descend = jit(hand_period), jit(servo_period), jit(descend)
         _built = True

@@ -315,10 +315,9 @@ class SkillTransfer(Transfer):
             with torch.no_grad():
                 losses = [self.skill_loss(self.model(_as_batch(w)).features) for w in trainees]
             skill_scale = np.array([float(loss) or 1.0 for loss in losses])
-        rate = self.rate_hz
         goals = [  # tremor and noise energy at or below both N's and the mentor's
             (min(tremor, self.mentor_tremor), min(noise, self.mentor_noise))
-            for tremor, noise in (metrics.tremor_and_noise(w, rate) for w in trainees)
+            for tremor, noise in (metrics.tremor_and_noise(w, self.rate_hz) for w in trainees)
         ]
         expert_before = self.expert_probabilities(trainees)
         current = trainee_mm.copy()
@@ -340,15 +339,10 @@ class SkillTransfer(Transfer):
             current[active], bounds[active], iterations[active] = x, bound_mm, iteration
             enhanced = 1e-3 * x
             expert_now[active] = self.expert_probabilities(enhanced)
-            still = []
-            for k, window in zip(active, enhanced, strict=True):
-                if self._reached(window, expert_before[k], expert_now[k], goals[k]):
-                    reasons[k] = STOP_TARGET
-                elif iteration == cfg.max_iterations:
-                    reasons[k] = STOP_CAP
-                else:
-                    still.append(k)
-            active = np.array(still, dtype=int)
+            capped = iteration == cfg.max_iterations
+            active = self._still_descending(
+                active, enhanced, expert_before, expert_now, goals, capped, reasons
+            )
             if not active.size:
                 break
         return [
@@ -362,6 +356,29 @@ class SkillTransfer(Transfer):
             )
             for k in range(count)
         ]
+
+    def _still_descending(
+        self,
+        active: np.ndarray,
+        enhanced: np.ndarray,
+        expert_before: np.ndarray,
+        expert_now: np.ndarray,
+        goals: list[tuple[float, float]],
+        capped: bool,
+        reasons: list[str],
+    ) -> np.ndarray:
+        """The windows of ``active`` (their C ``enhanced`` (A, T, 3) m) that go on to the next
+        bound; each that stops gets its reason in ``reasons``: the target reached, else the
+        iteration cap (``capped``)."""
+        still = []
+        for k, window in zip(active, enhanced, strict=True):
+            if self._reached(window, expert_before[k], expert_now[k], goals[k]):
+                reasons[k] = STOP_TARGET
+            elif capped:
+                reasons[k] = STOP_CAP
+            else:
+                still.append(k)
+        return np.array(still, dtype=int)
 
     def _descend(
         self,

@@ -246,13 +246,24 @@ def main() -> None:
     one_by_one_seconds(mixed, mixed_alone)
     batched_judgements_seconds(mixed, mixed_judged)
     kernels.use(None)
+    changes = {
+        "batch": largest_change(batched, alone),
+        "judged": largest_change(judged, alone),
+        "mixed": largest_change(mixed_judged, mixed_alone),
+    }
+    print_table(args, steps, floor, ratios, walls, bound, changes)
 
-    def row(name: str, value: float, unit: str, goal: float | None = None) -> None:
-        verdict = "" if goal is None else ("met" if value <= goal else "NOT met")
-        goal_text = "" if goal is None else f"<= {goal:g}"
-        shown = f"{value:9.2e}" if 0 < abs(value) < 0.01 else f"{value:9.2f}"
-        print(f"{name:62s} {shown} {unit:8s} {goal_text:>8s} {verdict:>8s}")
 
+def row(name: str, value: float, unit: str, goal: float | None = None) -> None:
+    """One line of the table: ``value`` in ``unit`` beside its goal, met or not."""
+    verdict = "" if goal is None else ("met" if value <= goal else "NOT met")
+    goal_text = "" if goal is None else f"<= {goal:g}"
+    shown = f"{value:9.2e}" if 0 < abs(value) < 0.01 else f"{value:9.2f}"
+    print(f"{name:62s} {shown} {unit:8s} {goal_text:>8s} {verdict:>8s}")
+
+
+def print_table(args, steps, floor, ratios, walls, bound, changes) -> None:
+    """The issue's table from :func:`main`'s measurements."""
     print(f"# skillsim floor benchmark · {platform.processor() or platform.machine()} · "
           f"{os.cpu_count()} cores · mujoco {mujoco.__version__} · torch {torch.__version__} "
           f"· numba {'yes' if kernels.available() else 'no'} · one thread · best of "
@@ -272,13 +283,13 @@ def main() -> None:
     row("16 `skill` trials of 20 s, one batch / one by one, per trial", ratio, "ratio",
         BATCH_GOAL)  # fmt: skip
     row("16 `skill` trials of 20 s, one by one", walls["one by one"], "s")
-    row("  the batch: largest relative change of a figure", largest_change(batched, alone), "")
+    row("  the batch: largest relative change of a figure", changes["batch"], "")
     row("  batched judgements: one batch / one by one, per trial",
         walls["batched judgements"] / walls["one by one"], "ratio")  # fmt: skip
     row("  batched judgements: largest relative change of a figure",
-        largest_change(judged, alone), "")  # fmt: skip
+        changes["judged"], "")  # fmt: skip
     row("  the same, the 11 mixed trials of tests/test_batch.py",
-        largest_change(mixed_judged, mixed_alone), "")  # fmt: skip
+        changes["mixed"], "")  # fmt: skip
     row("one `skill` transfer (guide), 600-sample window", bound["skill_ms"], "ms")
     row("one `paper` transfer (guide), 600-sample window", bound["paper_ms"], "ms")
     row("one SkillNet judgement, one window", bound["judge_ms"], "ms")

@@ -211,114 +211,177 @@ def _servo_together(
 ) -> list[SimulationDiverged | None]:
     """One sample period of guided sessions together: ``Session._step_guided`` on (G, 3)
     arrays, the same arithmetic elementwise; each session's error or None."""
-    devices = [s.device for s in group]
-    sim = group[0].config.sim
-    steps, sim_dt = sim.steps_per_sample, sim.sim_dt
-    size_g = len(group)
-    errors: list[SimulationDiverged | None] = [None] * size_g
-    alive = np.ones(size_g, dtype=bool)
+    servo = _GroupServo(group, indices, commands, hands)
+    for step in range(servo.steps):
+        servo.step(step)
+    return servo.finish()
 
-    def fail(j: int, exc: Exception) -> None:
-        nonlocal failed
-        errors[j] = group[j].stopped(indices[j], exc)
-        alive[j], failed = False, True
 
-    law = np.zeros((size_g, 12))
-    for j, command in enumerate(commands):
-        try:
-            law[j] = servo_law(command)
-        except Exception as exc:
-            fail(j, exc)
-    stiffness, reference, damping, offset = law[:, 0:3], law[:, 3:6], law[:, 6:9], law[:, 9:]
-    noise = np.stack([d.encoder_noise(steps) for d in devices], axis=1)  # (steps, G, 3)
-    resolution = np.array([d.config.encoder_resolution_m for d in devices])[:, None]
-    quantised = resolution > 0
-    unit = np.where(quantised, resolution, 1.0)
-    alpha = np.array([d.velocity_alpha for d in devices])[:, None]
-    limit = np.array([d.config.max_force_n for d in devices])
-    started = np.array([d.last_encoder is not None for d in devices])[:, None]
-    last = np.array(
-        [(0.0, 0.0, 0.0) if d.last_encoder is None else d.last_encoder for d in devices]
-    )
-    velocity = np.array([d.velocity for d in devices])
-    singles, batches = _servo_laws(group)
-    times = np.array([s.data.time for s in group])
-    # each trial's ctrl row: the motors' torques and the hand's command, written at once
-    motors, hand = devices[0].motor_slice, group[0].hand_slice
-    controls = np.zeros((steps, size_g, group[0].model.nu))
-    controls[:, :, hand] = np.stack(hands, axis=1)
-    jacobians = np.zeros((size_g, 3, group[0].model.nv))
-    dofs = devices[0].joint_dofs
-    trials = [
-        (j, s.model, s.data, d.tip_xpos, s.data.ctrl, jacobians[j], d.tip_id)
-        for j, (s, d) in enumerate(zip(group, devices, strict=True))
-    ]
-    live = [trial for trial, on in zip(trials, alive, strict=True) if on]
-    failed = False  # since ``live`` was last drawn from ``alive``
-    tip = np.zeros((size_g, 3))
-    total = np.zeros((size_g, 3))
-    energy = np.zeros(size_g)
-    peak = np.array([s.peak_force for s in group])
-    every_quantised = bool(quantised.all())
-    every_started = bool(started.all())
-    timed = any(batch.reads_time for _, batch in batches)
-    rows_of = jacobians.transpose(1, 2, 0)  # x, y, z rows of (nv, G), as motor_torques reads
-    for step in range(steps):
-        for j, model, data, xpos, _, jacobian, site in live:
+class _GroupServo:
+    """The state of one sample period of G guided sessions: their servo laws, encoders
+    (positions, velocities in (G, 3) arrays, m and m/s) and MuJoCo rows, stepped together."""
+
+    def __init__(
+        self,
+        group: list[Session],
+        indices: list[int],
+        commands: list[ServoCommand],
+        hands: list[np.ndarray],
+    ) -> None:
+        self.group, self.indices = group, indices
+        sim = group[0].config.sim
+        self.steps, self.sim_dt = sim.steps_per_sample, sim.sim_dt
+        self.errors: list[SimulationDiverged | None] = [None] * len(group)
+        self.alive = np.ones(len(group), dtype=bool)
+        self.failed = False
+        self._set_laws(commands)
+        devices = [s.device for s in group]
+        self._set_encoders(devices)
+        self._set_mujoco(devices, hands)
+        self.failed = False  # since ``live`` was last drawn from ``alive``
+
+    def fail(self, j: int, exc: Exception) -> None:
+        """Stop member ``j`` with the error ``exc``; the others go on."""
+        self.errors[j] = self.group[j].stopped(self.indices[j], exc)
+        self.alive[j], self.failed = False, True
+
+    def _set_laws(self, commands: list[ServoCommand]) -> None:
+        """The impedance laws of ``commands`` as (G, 3) rows, and the policies' servo-rate
+        laws."""
+        law = np.zeros((len(commands), 12))
+        for j, command in enumerate(commands):
+            try:
+                law[j] = servo_law(command)
+            except Exception as exc:
+                self.fail(j, exc)
+        self.stiffness, self.reference = law[:, 0:3], law[:, 3:6]
+        self.damping, self.offset = law[:, 6:9], law[:, 9:]
+        self.singles, self.batches = _servo_laws(self.group)
+        self.timed = any(batch.reads_time for _, batch in self.batches)
+        self.times = np.array([s.data.time for s in self.group])
+
+    def _set_encoders(self, devices: list) -> None:
+        """Each device's encoder: its noise for the period, resolution, velocity filter,
+        force limit and last reading."""
+        self.noise = np.stack([d.encoder_noise(self.steps) for d in devices], axis=1)
+        resolution = np.array([d.config.encoder_resolution_m for d in devices])[:, None]
+        self.quantised = resolution > 0
+        self.unit = np.where(self.quantised, resolution, 1.0)
+        self.every_quantised = bool(self.quantised.all())
+        self.alpha = np.array([d.velocity_alpha for d in devices])[:, None]
+        self.limit = np.array([d.config.max_force_n for d in devices])
+        self.started = np.array([d.last_encoder is not None for d in devices])[:, None]
+        self.every_started = bool(self.started.all())
+        self.last = np.array(
+            [(0.0, 0.0, 0.0) if d.last_encoder is None else d.last_encoder for d in devices]
+        )
+        self.velocity = np.array([d.velocity for d in devices])
+
+    def _set_mujoco(self, devices: list, hands: list[np.ndarray]) -> None:
+        """Each member's MuJoCo rows: its ctrl row (the motors' torques and the hand's
+        command, written at once), Jacobian and tip, and the period's sums."""
+        group = self.group
+        self.motors, hand = devices[0].motor_slice, group[0].hand_slice
+        self.controls = np.zeros((self.steps, len(group), group[0].model.nu))
+        self.controls[:, :, hand] = np.stack(hands, axis=1)
+        jacobians = np.zeros((len(group), 3, group[0].model.nv))
+        self.dofs = devices[0].joint_dofs
+        self.trials = [
+            (j, s.model, s.data, d.tip_xpos, s.data.ctrl, jacobians[j], d.tip_id)
+            for j, (s, d) in enumerate(zip(group, devices, strict=True))
+        ]
+        self.live = [trial for trial, on in zip(self.trials, self.alive, strict=True) if on]
+        self.rows_of = jacobians.transpose(1, 2, 0)  # x, y, z rows of (nv, G), as motor_torques
+        self.tip = np.zeros((len(group), 3))
+        self.total = np.zeros((len(group), 3))
+        self.energy = np.zeros(len(group))
+        self.peak = np.array([s.peak_force for s in group])
+
+    def step(self, step: int) -> None:
+        """Physics step ``step`` of the period for every live member."""
+        encoder = self._read_encoders(step)
+        force = self._commanded_force(encoder)
+        size = self._saturate(force)
+        if self.failed:
+            self.live = [trial for trial, on in zip(self.trials, self.alive, strict=True) if on]
+            self.failed = False
+        self._actuate(step, force, size)
+
+    def _read_encoders(self, step: int) -> np.ndarray:
+        """``mj_step1`` and the tip's Jacobian of each live member; their encoder readings
+        (G, 3), m, and low-passed velocities."""
+        tip = self.tip
+        for j, model, data, xpos, _, jacobian, site in self.live:
             mujoco.mj_step1(model, data)  # positions and velocities of this step, fresh
             mujoco.mj_jacSite(model, data, jacobian, None, site)
             tip[j] = xpos
-        if every_quantised:
-            encoder = np.round(tip / unit) * unit + noise[step]
+        unit = self.unit
+        if self.every_quantised:
+            encoder = np.round(tip / unit) * unit + self.noise[step]
         else:
-            encoder = np.where(quantised, np.round(tip / unit) * unit, tip) + noise[step]
-        update = velocity + alpha * ((encoder - last) / sim_dt - velocity)
-        velocity = update if every_started else np.where(started, update, 0.0)
-        every_started = True
-        last = encoder
-        force = stiffness * (reference - encoder) - damping * velocity + offset
-        for rows, batch in batches:
-            force[rows] += batch.force(encoder[rows], velocity[rows], times[rows])
-        if timed:
-            times = times + sim_dt  # MuJoCo's clock, advanced by mj_step2
-        for j in singles:
-            if alive[j]:
+            encoder = np.where(self.quantised, np.round(tip / unit) * unit, tip) + self.noise[step]
+        velocity = self.velocity
+        update = velocity + self.alpha * ((encoder - self.last) / self.sim_dt - velocity)
+        self.velocity = update if self.every_started else np.where(self.started, update, 0.0)
+        self.every_started = True
+        self.last = encoder
+        return encoder
+
+    def _commanded_force(self, encoder: np.ndarray) -> np.ndarray:
+        """The impedance law's and the policies' servo-rate forces at ``encoder``, (G, 3), N."""
+        velocity = self.velocity
+        force = self.stiffness * (self.reference - encoder) - self.damping * velocity + self.offset
+        for rows, batch in self.batches:
+            force[rows] += batch.force(encoder[rows], velocity[rows], self.times[rows])
+        if self.timed:
+            self.times = self.times + self.sim_dt  # MuJoCo's clock, advanced by mj_step2
+        for j in self.singles:
+            if self.alive[j]:
                 try:
-                    force[j] += group[j].policy_servo_force(
+                    force[j] += self.group[j].policy_servo_force(
                         *encoder[j].tolist(), *velocity[j].tolist()
                     )
                 except Exception as exc:
-                    fail(j, exc)
+                    self.fail(j, exc)
+        return force
+
+    def _saturate(self, force: np.ndarray) -> np.ndarray:
+        """``force`` saturated in place at each device's limit, direction kept; its sizes (G,),
+        N. A member whose force is not finite stops."""
         size = np.sqrt(np.add.reduce(force * force, axis=1))
         if not np.isfinite(size).all():
-            for j in np.flatnonzero(alive & ~np.isfinite(size)):
+            for j in np.flatnonzero(self.alive & ~np.isfinite(size)):
                 reason = f"non-finite device force command {force[j].tolist()}"
-                fail(j, FloatingPointError(reason))
-        over = size > limit
-        if over.any():  # saturated, direction kept
-            force[over] *= (limit[over] / size[over])[:, None]
-            size[over] = limit[over]
-        if failed:
-            live = [trial for trial, on in zip(trials, alive, strict=True) if on]
-            failed = False
-        torques = motor_torques(rows_of, dofs, force.T)
-        controls[step, :, motors] = np.stack(torques, axis=1)
-        total += force
-        energy += np.add.reduce(force * velocity, axis=1) * sim_dt
-        peak = np.maximum(peak, size)
-        rows = controls[step]
-        for j, model, data, _, ctrl, _, _ in live:
+                self.fail(j, FloatingPointError(reason))
+        over = size > self.limit
+        if over.any():
+            force[over] *= (self.limit[over] / size[over])[:, None]
+            size[over] = self.limit[over]
+        return size
+
+    def _actuate(self, step: int, force: np.ndarray, size: np.ndarray) -> None:
+        """τ = Jᵀ F into each live member's ctrl row, the period's sums, and ``mj_step2``."""
+        torques = motor_torques(self.rows_of, self.dofs, force.T)
+        self.controls[step, :, self.motors] = np.stack(torques, axis=1)
+        self.total += force
+        self.energy += np.add.reduce(force * self.velocity, axis=1) * self.sim_dt
+        self.peak = np.maximum(self.peak, size)
+        rows = self.controls[step]
+        for j, model, data, _, ctrl, _, _ in self.live:
             ctrl[:] = rows[j]
             mujoco.mj_step2(model, data)
-    for _, batch in batches:
-        batch.close()
-    for j, session in enumerate(group):
-        session.take_servo(last[j].copy(), velocity[j].copy(), float(peak[j]))
-        if alive[j]:
-            session.trace.device_force[indices[j]] = total[j] / steps
-            session.trace.device_energy[indices[j]] = energy[j]
 
-    return errors
+    def finish(self) -> list[SimulationDiverged | None]:
+        """Each session's servo state and trace of the period; each session's error or
+        None."""
+        for _, batch in self.batches:
+            batch.close()
+        for j, session in enumerate(self.group):
+            session.take_servo(self.last[j].copy(), self.velocity[j].copy(), float(self.peak[j]))
+            if self.alive[j]:
+                session.trace.device_force[self.indices[j]] = self.total[j] / self.steps
+                session.trace.device_energy[self.indices[j]] = self.energy[j]
+        return self.errors
 
 
 def _servo_laws(group: list[Session]) -> tuple[list[int], list[tuple[np.ndarray, ServoBatch]]]:

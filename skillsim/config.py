@@ -55,26 +55,9 @@ def _coerce(tp: Any, value: Any, where: str) -> Any:
     if origin is tuple:
         if not isinstance(value, list | tuple):
             raise bad
-        item_tp = typing.get_args(tp)[0]
-        items = tuple(_coerce(item_tp, v, f"{where}[{i}]") for i, v in enumerate(value))
-        args = typing.get_args(tp)
-        if args[-1] is not Ellipsis and len(items) != len(args):
-            raise ConfigError(f"{where}: expected {len(args)} numbers, got {len(items)}")
-        return items
-    if tp is float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise bad
-        if not math.isfinite(value):
-            raise ConfigError(f"{where}: expected a finite number, got {value!r}")
-        return float(value)
-    if tp is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise bad
-        return value
-    if tp in (bool, str):
-        if not isinstance(value, tp):
-            raise bad
-        return value
+        return _coerce_tuple(tp, value, where)
+    if tp in (float, int, bool, str):
+        return _coerce_scalar(tp, value, where, bad)
     if dataclasses.is_dataclass(tp):
         if isinstance(value, tp):  # built already
             return value
@@ -82,6 +65,32 @@ def _coerce(tp: Any, value: Any, where: str) -> Any:
             raise ConfigError(f"{where}: expected a table, got {value!r}")
         return build(tp, value, where)
     raise TypeError(f"unsupported config annotation {tp!r} at {where}")
+
+
+def _coerce_tuple(tp: Any, value: list | tuple, where: str) -> tuple:
+    """``value``'s items checked against the tuple annotation ``tp``, and their count."""
+    item_tp = typing.get_args(tp)[0]
+    items = tuple(_coerce(item_tp, v, f"{where}[{i}]") for i, v in enumerate(value))
+    args = typing.get_args(tp)
+    if args[-1] is not Ellipsis and len(items) != len(args):
+        raise ConfigError(f"{where}: expected {len(args)} numbers, got {len(items)}")
+    return items
+
+
+def _coerce_scalar(tp: type, value: Any, where: str, bad: ConfigError) -> Any:
+    """``value`` checked against ``tp`` (float, int, bool or str; a float is finite, and a
+    bool is not a number); raises ``bad`` where it is not one."""
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise bad
+        if not math.isfinite(value):
+            raise ConfigError(f"{where}: expected a finite number, got {value!r}")
+        return float(value)
+    if tp is int and (isinstance(value, bool) or not isinstance(value, int)):
+        raise bad
+    if not isinstance(value, tp):
+        raise bad
+    return value
 
 
 def field_types(cls: type) -> dict[str, Any]:

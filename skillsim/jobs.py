@@ -334,85 +334,119 @@ def run_jobs(
     trials counts its trials). With a ``journal``, jobs are known by ``keys`` (default: their
     index): those it has are taken from it, and each finished one is recorded. ``function``
     must be a module-level function. Raises :class:`SweepInterrupted` on an interrupt."""
-    backend = backend or Backend()
-    sizes = sizes if sizes is not None else [1] * len(jobs)
-    keys = keys if keys is not None else [str(k) for k in range(len(jobs))]
-    done: dict[int, Any] = {}
-    total, units = sum(sizes), 0
+    sweep = _Sweep(jobs, sizes, keys, journal, progress)
+    sweep.started()
+    if sweep.queue:
+        sweep.run(function, backend or Backend())
+    return [sweep.done[k] for k in range(len(jobs))]
 
-    def finished(index: int, output: Any) -> None:
-        nonlocal units
-        done[index] = output
-        units += sizes[index]
-        if journal is not None and not isinstance(output, JobFailed):
-            journal.record(keys[index], output)
-        if progress is not None:
-            progress(units, total)
 
-    for index, key in enumerate(keys):
-        if journal is not None and key in journal.finished:
-            done[index] = journal.finished[key]
-            units += sizes[index]
-    if progress is not None:  # the sweep starts (with what the journal had)
+class _Sweep:
+    """The bookkeeping of :func:`run_jobs`: which jobs are done (from the journal, or run),
+    queued, pending on the runner or lost with a dead worker, and the progress in units."""
+
+    def __init__(
+        self,
+        jobs: list,
+        sizes: list[int] | None,
+        keys: list[str] | None,
+        journal: Journal | None,
+        progress: Callable[[int, int], None] | None,
+    ) -> None:
+        self.jobs, self.journal, self.progress = jobs, journal, progress
+        self.sizes = sizes if sizes is not None else [1] * len(jobs)
+        self.keys = keys if keys is not None else [str(k) for k in range(len(jobs))]
+        self.done: dict[int, Any] = {}
+        self.total, self.units = sum(self.sizes), 0
+        for index, key in enumerate(self.keys):
+            if journal is not None and key in journal.finished:
+                self.done[index] = journal.finished[key]
+                self.units += self.sizes[index]
+        self.queue = deque(k for k in range(len(jobs)) if k not in self.done)
+        self.attempts = dict.fromkeys(self.queue, 0)
+        self.pending: dict[Any, int] = {}
+        self.lost: set[int] = set()  # lost with others when a worker died: rerun one at a time
+        self.alone: set[int] = set()  # submitted while the lost ones run one at a time
+
+    def partial(self) -> list:
+        """Each job's output so far, in job order; None for those not finished."""
+        return [self.done.get(k) for k in range(len(self.jobs))]
+
+    def started(self) -> None:
+        """The sweep starts: progress with what the journal had."""
+        if self.progress is not None:
+            try:
+                self.progress(self.units, self.total)
+            except KeyboardInterrupt as exc:
+                raise SweepInterrupted(self.partial()) from exc
+
+    def finished(self, index: int, output: Any) -> None:
+        """Job ``index`` ended with ``output`` (its result or a :class:`JobFailed`)."""
+        self.done[index] = output
+        self.units += self.sizes[index]
+        if self.journal is not None and not isinstance(output, JobFailed):
+            self.journal.record(self.keys[index], output)
+        if self.progress is not None:
+            self.progress(self.units, self.total)
+
+    def run(self, function: Callable[[Any], Any], backend: Backend) -> None:
+        """Every queued job on ``backend``'s runner, which is closed at the end, also on an
+        error; raises :class:`SweepInterrupted` on an interrupt."""
+        runner: _InProcess | _Pool | _Ray | None = None
+        failure: BaseException | None = None
         try:
-            progress(units, total)
-        except KeyboardInterrupt as exc:
-            raise SweepInterrupted([done.get(k) for k in range(len(jobs))]) from exc
-    queue = deque(k for k in range(len(jobs)) if k not in done)
-    if not queue:
-        return [done[k] for k in range(len(jobs))]
-    attempts = dict.fromkeys(queue, 0)
-    pending: dict[Any, int] = {}
-    lost: set[int] = set()  # lost with others when a worker died: rerun one at a time
-    alone: set[int] = set()  # submitted while the lost ones run one at a time
-    runner: _InProcess | _Pool | _Ray | None = None
-    failure: BaseException | None = None
-    try:
-        if backend.kind == "ray":
-            runner = _Ray(backend)
-        elif backend.workers > 1:
-            runner = _Pool(backend)
+            if backend.kind == "ray":
+                runner = _Ray(backend)
+            elif backend.workers > 1:
+                runner = _Pool(backend)
+            else:
+                runner = _InProcess()
+            while self.queue or self.pending:
+                self._submit(runner, function)
+                for handle in runner.finished(list(self.pending)):
+                    self._settle(runner, handle)
+        except BaseException as exc:  # an interrupt, or an error of ours: stop the workers first
+            failure = exc
+        if runner is not None:
+            try:
+                with interrupts.held():
+                    runner.close(failure is not None, list(self.pending))
+            except KeyboardInterrupt as exc:
+                failure = failure or exc
+        if isinstance(failure, KeyboardInterrupt):
+            raise SweepInterrupted(self.partial()) from failure
+        if failure is not None:
+            raise failure
+
+    def _submit(self, runner: _InProcess | _Pool | _Ray, function: Callable[[Any], Any]) -> None:
+        """Queued jobs onto ``runner`` up to its capacity (one at a time while some are lost)."""
+        while self.queue and len(self.pending) < (1 if self.lost else runner.capacity):
+            index = self.queue.popleft()
+            self.attempts[index] += 1
+            if self.lost:
+                self.alone.add(index)
+            else:
+                self.alone.discard(index)
+            self.pending[runner.submit(function, self.jobs[index])] = index
+
+    def _settle(self, runner: _InProcess | _Pool | _Ray, handle: Any) -> None:
+        """The finished job of ``handle``: done, retried, requeued if lost, or failed."""
+        index = self.pending.pop(handle)
+        status, output = runner.outcome(handle)
+        if status == LOST and index not in self.alone:  # whose worker died is unknown
+            self.attempts[index] -= 1
+            self.lost.add(index)
+            self.queue.appendleft(index)
+        elif status == DONE:
+            self.lost.discard(index)
+            self.finished(index, output)
+        elif status == STOP:
+            raise _stopped(output) from output
+        elif self.attempts[index] < ATTEMPTS:
+            self.queue.appendleft(index)  # retried next (alone, if it was lost)
         else:
-            runner = _InProcess()
-        while queue or pending:
-            while queue and len(pending) < (1 if lost else runner.capacity):
-                index = queue.popleft()
-                attempts[index] += 1
-                if lost:
-                    alone.add(index)
-                else:
-                    alone.discard(index)
-                pending[runner.submit(function, jobs[index])] = index
-            for handle in runner.finished(list(pending)):
-                index = pending.pop(handle)
-                status, output = runner.outcome(handle)
-                if status == LOST and index not in alone:  # whose worker died is unknown
-                    attempts[index] -= 1
-                    lost.add(index)
-                    queue.appendleft(index)
-                elif status == DONE:
-                    lost.discard(index)
-                    finished(index, output)
-                elif status == STOP:
-                    raise _stopped(output) from output
-                elif attempts[index] < ATTEMPTS:
-                    queue.appendleft(index)  # retried next (alone, if it was lost)
-                else:
-                    lost.discard(index)
-                    finished(index, JobFailed(output, attempts[index]))
-    except BaseException as exc:  # an interrupt, or an error of ours: stop the workers first
-        failure = exc
-    if runner is not None:
-        try:
-            with interrupts.held():
-                runner.close(failure is not None, list(pending))
-        except KeyboardInterrupt as exc:
-            failure = failure or exc
-    if isinstance(failure, KeyboardInterrupt):
-        raise SweepInterrupted([done.get(k) for k in range(len(jobs))]) from failure
-    if failure is not None:
-        raise failure
-    return [done[k] for k in range(len(jobs))]
+            self.lost.discard(index)
+            self.finished(index, JobFailed(output, self.attempts[index]))
 
 
 def _named_files(data: Any) -> list[str]:

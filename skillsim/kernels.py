@@ -159,7 +159,7 @@ def hand_period(step, model, data, hand_ctrl, rows):
         _call_model_data(step, model, data)
 
 
-def servo_period(
+def servo_period(  # noqa: PLR0913 (a kernel takes flat arrays, not objects)
     functions, model, data, tip, jacp, ctrl, hand_ctrl, wiring, servo_law, rows, noise, law,
     servo, encoder, skill, totals,
 ):  # fmt: skip

@@ -155,6 +155,32 @@ def config_dict(config: SessionConfig) -> dict[str, Any]:
     return data
 
 
+@dataclasses.dataclass(slots=True)
+class _ServoState:
+    """The servo through a sample period of :meth:`Session._step_guided`, on Python floats:
+    the encoder's last reading (m) and filtered velocity (m/s), whether it has a last
+    reading, the peak force (N), and the period's force sum (N) and energy (J)."""
+
+    last: tuple
+    velocity: tuple
+    started: bool
+    peak: float
+    total: tuple = (0.0, 0.0, 0.0)
+    energy: float = 0.0
+
+
+def _encoder_reading(tip: list, resolution: float, noise: list) -> tuple[float, float, float]:
+    """The encoder: the tip (x, y, z) m quantised to ``resolution`` (0: none), plus the
+    step's white ``noise``, m."""
+    ex, ey, ez = tip
+    if resolution > 0:
+        ex = round(ex / resolution) * resolution
+        ey = round(ey / resolution) * resolution
+        ez = round(ez / resolution) * resolution
+    nx, ny, nz = noise
+    return ex + nx, ey + ny, ez + nz
+
+
 class Session:
     """One trial of the haptic loop, ready to :meth:`run`.
 
@@ -380,35 +406,45 @@ class Session:
         arithmetic on three numbers); tau = J^T F is ``motor_torques``, checked against
         :meth:`Device.apply_force` (``tests/test_device.py``), and the figures against those
         of the numpy loop before it (``tests/test_figures.py``)."""
-        m, d, device = self.model, self.data, self.device
-        steps, sim_dt = self.config.sim.steps_per_sample, self.config.sim.sim_dt
-        servo_rate = self.policy.servo_rate
+        device, steps = self.device, self.config.sim.steps_per_sample
         noise = device.encoder_noise(steps).tolist()
-        hand_rows = hand.tolist()
+        last = device.last_encoder
+        state = _ServoState(
+            (0.0, 0.0, 0.0) if last is None else tuple(last.tolist()),
+            tuple(device.velocity.tolist()),
+            last is not None,
+            self._peak,
+        )
+        try:
+            self._servo_steps(servo_law(command), hand, noise, state)
+        except Exception as exc:
+            cause = None if isinstance(exc, FloatingPointError) else exc
+            raise self.stopped(i, exc) from cause
+        finally:
+            last = np.array(state.last) if state.started else None
+            self.take_servo(last, np.array(state.velocity), state.peak)
+        tx, ty, tz = state.total
+        self.trace.device_force[i] = (tx / steps, ty / steps, tz / steps)
+        self.trace.device_energy[i] = state.energy
+
+    def _servo_steps(self, law: tuple, hand: np.ndarray, noise: list, state: _ServoState) -> None:
+        """The physics steps of :meth:`_step_guided` under the impedance ``law``
+        (``servo_law``'s 12 floats), the hand's commands ``hand`` and the encoder noise
+        ``noise`` (steps, 3), from and into ``state`` (also when a step raises)."""
+        m, d, device = self.model, self.data, self.device
+        sim_dt, servo_rate = self.config.sim.sim_dt, self.policy.servo_rate
         tip, jacp, site, dofs = device.tip_xpos, device.jacp, device.tip_id, device.joint_dofs
-        m0, m1, m2 = device.motor_ids
-        ctrl, hand_ctrl = d.ctrl, self._hand_ctrl
+        (m0, m1, m2), ctrl, hand_ctrl = device.motor_ids, d.ctrl, self._hand_ctrl
         resolution = device.config.encoder_resolution_m
         alpha, limit = device.velocity_alpha, device.config.max_force_n
-        last = device.last_encoder
-        lx, ly, lz = (0.0, 0.0, 0.0) if last is None else last.tolist()
-        vx, vy, vz = device.velocity.tolist()
-        started = last is not None
+        kx, ky, kz, rx, ry, rz, bx, by, bz, ox, oy, oz = law
+        (lx, ly, lz), (vx, vy, vz), started = state.last, state.velocity, state.started
         tx = ty = tz = energy = 0.0
-        peak = self._peak
+        peak = state.peak
         try:
-            kx, ky, kz, rx, ry, rz, bx, by, bz, ox, oy, oz = servo_law(command)
-            for k in range(steps):
+            for k, hand_row in enumerate(hand.tolist()):
                 mujoco.mj_step1(m, d)  # positions and velocities of this step, fresh
-                ex, ey, ez = tip.tolist()
-                if resolution > 0:  # the encoder: quantised, plus white noise
-                    ex, ey, ez = (
-                        round(ex / resolution) * resolution,
-                        round(ey / resolution) * resolution,
-                        round(ez / resolution) * resolution,
-                    )
-                nx, ny, nz = noise[k]
-                ex, ey, ez = ex + nx, ey + ny, ez + nz
+                ex, ey, ez = _encoder_reading(tip.tolist(), resolution, noise[k])
                 if started:  # differentiated over the step and low-passed
                     vx = vx + alpha * ((ex - lx) / sim_dt - vx)
                     vy = vy + alpha * ((ey - ly) / sim_dt - vy)
@@ -434,16 +470,11 @@ class Session:
                 tx, ty, tz = tx + fx, ty + fy, tz + fz
                 energy += (fx * vx + fy * vy + fz * vz) * sim_dt
                 peak = max(peak, size)
-                hand_ctrl[:] = hand_rows[k]
+                hand_ctrl[:] = hand_row
                 mujoco.mj_step2(m, d)
-        except Exception as exc:
-            cause = None if isinstance(exc, FloatingPointError) else exc
-            raise self.stopped(i, exc) from cause
         finally:
-            last = np.array([lx, ly, lz]) if started else None
-            self.take_servo(last, np.array([vx, vy, vz]), peak)
-        self.trace.device_force[i] = (tx / steps, ty / steps, tz / steps)
-        self.trace.device_energy[i] = energy
+            state.last, state.velocity, state.started = (lx, ly, lz), (vx, vy, vz), started
+            state.total, state.energy, state.peak = (tx, ty, tz), energy, peak
 
     def step_compiled(
         self, i: int, command: ServoCommand, hand: np.ndarray, law: tuple[int, np.ndarray]

@@ -196,7 +196,7 @@ class GuidanceEnv(gym.Env):
         "render_fps": 30,
     }
 
-    def __init__(
+    def __init__(  # noqa: PLR0913 (Gymnasium's keyword options, as gymnasium.make passes them)
         self,
         scenario: str = "squiggly",
         hand: str = "left",

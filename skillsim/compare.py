@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from skillsim import jobs as jobs_mod
-from skillsim import plots, scoring
+from skillsim import plots, scoring, stats
 from skillsim import scenario as scenario_mod
 from skillsim.batch import BatchSession
 from skillsim.config import ConfigError
@@ -321,13 +321,23 @@ def markdown(rows: list[dict[str, Any]], config: CompareConfig) -> str:
         "|---|---|---|---|" + "---|" * len(SUMMARY),
     ]
     for (policy, hand), entry in table(rows, measures=SUMMARY).items():
-        cells = [f"{m:.4g} ± {s:.2g}" for m, s in (entry[k] for k in SUMMARY)]
+        cells = [stats.mean_std_text(m, s) for m, s in (entry[k] for k in SUMMARY)]
         lines.append(
             f"| {policy} | {hand} | {entry['runs']} | {entry['diverged']} | "
             + " | ".join(cells)
             + " |"
         )
     return "\n".join(lines) + "\n"
+
+
+def _figure_title(config: CompareConfig) -> str:
+    """What a comparison ran: the scenario, its trials' length and the seeds."""
+    seconds = config.duration_s or scenario_mod.load(config.scenario).duration_s
+    last = config.first_seed + config.seeds - 1
+    return (
+        f"skillsim compare · {config.scenario} · trials of {seconds:g} s · seeds "
+        f"{config.first_seed}–{last} ({config.seeds} per policy and hand, paired across policies)"
+    )
 
 
 def write(rows: list[dict[str, Any]], config: CompareConfig, out: Path) -> list[Path]:
@@ -355,5 +365,7 @@ def write(rows: list[dict[str, Any]], config: CompareConfig, out: Path) -> list[
     if not summary_table:  # interrupted before any run finished: no figure to draw
         return [out / "results.csv", out / "summary.md"]
     shown = ("tracking_rmse_mm", "path_rmse_mm", "tremor_energy", "expert_prob", "mean_force_n")
-    plots.compare_figure(summary_table, {m: LABELS[m] for m in shown}, out / "compare.png")
+    plots.compare_figure(
+        summary_table, {m: LABELS[m] for m in shown}, out / "compare.png", _figure_title(config)
+    )
     return [out / "results.csv", out / "summary.md", out / "compare.png"]

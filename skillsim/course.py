@@ -758,17 +758,33 @@ def _group_lines(name: str, entry: dict[str, Any]) -> list[str]:
     ]
 
 
+def _design(protocol: Protocol) -> str:
+    """Who learns what: the learners per group, where they come from, the trials."""
+    population = protocol.population
+    design = "the same learners in every group" if population.paired else "its own learners"
+    return (
+        f"{population.learners} learners per group ({design}) from {population.hand}, seed "
+        f"{population.seed}; trials of {protocol.trial_s:g} s on {protocol.scenario}"
+    )
+
+
+def figure_title(protocol: Protocol, command: str = "course") -> str:
+    """The title of the figures of ``skillsim command``'s ``protocol``: the protocol and its
+    design, on two lines."""
+    import textwrap
+
+    names = ", ".join(g.name for g in protocol.groups)
+    head = textwrap.shorten(f"skillsim {command} · {protocol.name}", 110, placeholder=" …")
+    return f"{head}\n{_design(protocol)}; groups: {names}"
+
+
 def markdown(summary: dict[str, Any], protocol: Protocol, complete: bool = True) -> str:
     """The summary as markdown: each group's blocks (tracking RMSE, along-track error,
     P(expert)), its gains, the contrasts and SkillNet's correlations."""
-    population = protocol.population
-    design = "the same learners in every group" if population.paired else "its own learners"
     lines = [
         f"# skillsim course · {protocol.name}",
         "",
-        f"{protocol.source}. {population.learners} learners per group ({design}) from "
-        f"{population.hand}, seed {population.seed}; trials of {protocol.trial_s:g} s on "
-        f"{protocol.scenario} unless a block says otherwise.",
+        f"{protocol.source}. {_design(protocol)} unless a block says otherwise.",
         "",
     ]
     if not complete:
@@ -859,8 +875,9 @@ def write(
     with writing(out / "summary.md") as path:
         path.write_text(markdown(summary, protocol, complete))
     groups = [g.name for g in protocol.groups]
-    plots.learning_curves(rows, groups, LABELS, out / "learning_curves.png", protocol.name)
-    plots.test_bars(summary["groups"], out / "tests.png", protocol.name)
+    title = figure_title(protocol)
+    plots.learning_curves(rows, groups, LABELS, out / "learning_curves.png", title)
+    plots.test_bars(summary["groups"], out / "tests.png", title)
     names = ("trials.csv", "summary.json", "summary.md", "learning_curves.png", "tests.png")
     return [out / name for name in names]
 

@@ -37,6 +37,11 @@ def _save(fig, path: Path, rect: tuple[float, float, float, float] = (0, 0, 1, 1
     return path
 
 
+def _count(n: int, noun: str) -> str:
+    """``n noun``, plural where n is not 1."""
+    return f"{n} {noun}{'' if n == 1 else 's'}"
+
+
 # --- skillsim compare ------------------------------------------------------------------------
 
 
@@ -44,27 +49,39 @@ def compare_figure(
     summary: dict[tuple[str, str], dict[str, Any]],
     measures: dict[str, str],
     path: Path,
+    title: str,
 ) -> Path:
-    """Bars of mean ± std per (policy, hand) for each of ``measures`` (key -> label): one panel
-    per measure, grouped by hand, one colour per policy with a legend."""
+    """Bars of the mean per (policy, hand) for each of ``measures`` (key -> label), with ± 1
+    standard deviation over the seeds as error bars, clipped to the measure's range (0 up,
+    and P(expert) to 1): one panel per measure, grouped by hand, one colour per policy with a
+    legend; ``title`` says what was run."""
     plt = pyplot()
     policies = list(dict.fromkeys(p for p, _ in summary))
     hands = list(dict.fromkeys(h for _, h in summary))
     colours = plt.get_cmap("tab10")
-    fig, axes = plt.subplots(1, len(measures), figsize=(3.4 * len(measures), 3.6), squeeze=False)
+    fig, axes = plt.subplots(1, len(measures), figsize=(3.4 * len(measures), 3.9), squeeze=False)
     width = 0.8 / len(policies)
     for ax, (measure, label) in zip(axes[0], measures.items(), strict=True):
+        top = 1.0 if measure == "expert_prob" else np.inf
         for j, policy in enumerate(policies):
             entries = [summary.get((policy, hand)) for hand in hands]
-            means = [np.nan if e is None else e[measure][0] for e in entries]
-            stds = [0.0 if e is None else np.nan_to_num(e[measure][1]) for e in entries]
+            means = np.array([np.nan if e is None else e[measure][0] for e in entries])
+            stds = np.array([0.0 if e is None else np.nan_to_num(e[measure][1]) for e in entries])
+            errors = [np.minimum(stds, means), np.minimum(stds, top - means)]
             x = np.arange(len(hands)) + (j - (len(policies) - 1) / 2) * width
-            ax.bar(x, means, width, yerr=stds, capsize=2, color=colours(j % 10), label=policy)
+            colour = colours(j % 10)
+            ax.bar(x, means, width, yerr=errors, capsize=2, color=colour, label=policy)
         ax.set_xticks(range(len(hands)), [f"{h} hand" for h in hands])
-        ax.set_title(label, fontsize=10)
+        ax.set_ylabel(label)
+        ax.set_ylim(bottom=0.0)
     handles, names = axes[0][0].get_legend_handles_labels()
     fig.legend(handles, names, loc="lower center", ncol=len(policies), frameon=False)
-    return _save(fig, path, rect=(0, 0.1, 1, 1))  # the legend below the panels
+    fig.suptitle(
+        f"{title}\nbars: mean over seeds; error bars: ± 1 standard deviation over seeds "
+        "(clipped at the measure's range)",
+        fontsize=10,
+    )
+    return _save(fig, path, rect=(0, 0.08, 1, 1))  # the legend below the panels
 
 
 # --- skillsim reproduce ----------------------------------------------------------------------
@@ -72,84 +89,120 @@ def compare_figure(
 
 def reproduce_figures(results: dict[str, Any], out: Path) -> list[Path]:
     """The PNG figures of ``skillsim reproduce``'s results in the folder ``out``."""
+    config = results["config"]
     paths = [
-        transfer_figure(results["transfer"], out / "fig6bc_transfer.png"),
+        transfer_figure(results["transfer"], out / "fig6bc_transfer.png", config),
         hands_figure(results["hands"], out / "fig6a_hands.png"),
         mentors_figure(results["mentors"], out / "fig5_mentors.png"),
-        closed_loop_figure(results["closed_loop"], out / "closed_loop.png"),
+        closed_loop_figure(results["closed_loop"], out / "closed_loop.png", config),
     ]
     if "trajectory" in results:
         paths.append(trajectory_figure(results["trajectory"], out / "fig6_trajectory.png"))
     return paths
 
 
-def transfer_figure(transfer: list[dict[str, Any]], path: Path) -> Path:
-    """Fig. 6 (b, c) analogue: enhancement and deviation per window, tremor and noise of N, C
-    and the low-pass of N, per method and window set."""
+def transfer_figure(transfer: list[dict[str, Any]], path: Path, config: dict[str, Any]) -> Path:
+    """Fig. 6 (b, c) analogue: enhancement and deviation per window (box plots), and the mean
+    tremor and noise energy of N, C and the low-pass of N, per method and window set."""
     plt = pyplot()
-    fig, axes = plt.subplots(1, 4, figsize=(16, 4))
-    labels = [f"{e['method']}\n{e['windows']}" for e in transfer]
+    fig, axes = plt.subplots(1, 4, figsize=(16, 4.4))
+    labels = [f"{e['method']}\n{e['windows'].replace('_', ' ')}" for e in transfer]
     measures = (
-        ("skill_enhancement_pct", "skill enhancement (points)"),
-        ("max_deviation_mm", "max deviation (mm)"),
+        ("skill_enhancement_pct", "skill enhancement", "P(expert) of C − of N (points)"),
+        ("max_deviation_mm", "max deviation |C − N|", "mm, log scale"),
     )
-    for ax, (key, title) in zip(axes[:2], measures, strict=True):
+    for ax, (key, title, unit) in zip(axes[:2], measures, strict=True):
         ax.boxplot([[r[key] for r in e["rows"]] for e in transfer])
         ax.set_xticks(range(1, len(labels) + 1), labels, fontsize=7)
-        ax.set_title(title)
+        ax.set_title(title, fontsize=10)
+        ax.set_ylabel(unit)
     axes[1].set_yscale("log")
-    bands = (("tremor_mm", "tremor energy (mm)"), ("noise_mm", "noise energy (mm)"))
+    bands = (("tremor_mm", "tremor energy (8–12 Hz)"), ("noise_mm", "noise energy (≥ 13 Hz)"))
     for ax, (key, title) in zip(axes[2:], bands, strict=True):
         width = 0.25
         for j, which in enumerate(("N", "C", "lowpass")):
             values = [np.mean([r["windows"][which][key] for r in e["rows"]]) for e in transfer]
-            ax.bar(np.arange(len(labels)) + (j - 1) * width, values, width, label=which)
+            name = "low-pass of N" if which == "lowpass" else which
+            ax.bar(np.arange(len(labels)) + (j - 1) * width, values, width, label=name)
         ax.set_xticks(range(len(labels)), labels, fontsize=7)
         ax.set_yscale("log")
-        ax.set_title(title)
+        ax.set_title(title, fontsize=10)
+        ax.set_ylabel("RMS, mm (mean over windows), log scale")
         ax.legend(fontsize=7)
+    fig.suptitle(
+        "skillsim reproduce · Fig. 6 (b, c): skill transfer of "
+        f"{_count(config['windows'], 'window')} of 20 s per method and window set (N: trainee, "
+        "C: enhanced)",
+        fontsize=10,
+    )
     return _save(fig, path)
 
 
 def hands_figure(hands: dict[str, Any], path: Path) -> Path:
     """Fig. 6 (a) analogue: P(expert) of the right minus the left hand, per user x trial."""
     plt = pyplot()
-    fig, ax = plt.subplots(figsize=(7, 3.5))
-    diffs = [p["difference"] for p in hands["pairs"]]
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    pairs = hands["pairs"]
+    diffs = [p["difference"] for p in pairs]
     ax.bar(range(len(diffs)), diffs, color=["tab:green" if d > 0 else "tab:red" for d in diffs])
     ax.axhline(0, color="k", lw=0.8)
-    ax.set_xlabel("user x trial")
-    ax.set_ylabel("P(expert) right - left")
-    ax.set_title("Fig. 6(a): right vs left hand")
+    users = sorted({p["user"] for p in pairs})
+    starts = [next(k for k, p in enumerate(pairs) if p["user"] == u) for u in users]
+    ax.set_xticks(starts, [f"user {u + 1}" for u in users], fontsize=8, ha="left")
+    ax.set_xlim(-0.6, len(diffs) - 0.4)
+    ax.set_xlabel("user × trial (each user's trials from its tick on)")
+    ax.set_ylabel("P(expert): right − left hand")
+    ax.set_title(
+        f"skillsim reproduce · Fig. 6 (a): right vs left hand, squiggly, "
+        f"{_count(len(users), 'user')}; "
+        f"right rated more expert in {hands['right_more_expert']} of {hands['total']}",
+        fontsize=9,
+    )
     return _save(fig, path)
 
 
 def mentors_figure(mentors: dict[str, Any], path: Path) -> Path:
-    """Fig. 5 analogue: enhancement and deviation per method x mentor x trainee."""
+    """Fig. 5 analogue: enhancement and deviation per method x mentor x trainee, mean over
+    the windows of each pair."""
     plt = pyplot()
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.5))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True)
     rows = mentors["table"]
-    labels = [f"{r['method']} {r['mentor']} {r['trainee']}" for r in rows]
-    for ax, key in zip(axes, ("skill_enhancement_pct", "max_deviation_mm"), strict=True):
-        ax.barh(range(len(rows)), [r[key] for r in rows])
-        ax.set_yticks(range(len(rows)), labels, fontsize=7)
-        ax.set_title(key)
+    methods = list(dict.fromkeys(r["method"] for r in rows))
+    labels = [f"{r['mentor'].replace('squiggly-', '')} mentor → {r['trainee']}" for r in rows]
+    colours = ["tab:orange" if r["method"] == methods[0] else "tab:blue" for r in rows]
+    panels = (
+        ("skill_enhancement_pct", "skill enhancement", "P(expert) of C − of N (points)"),
+        ("max_deviation_mm", "max deviation |C − N|", "mm, log scale"),
+    )
+    for ax, (key, title, unit) in zip(axes, panels, strict=True):
+        ax.barh(range(len(rows)), [r[key] for r in rows], color=colours)
+        ax.set_title(title, fontsize=10)
+        ax.set_xlabel(unit)
+    axes[0].axvline(0, color="k", lw=0.8)
+    axes[0].set_yticks(range(len(rows)), labels, fontsize=8)
     axes[1].set_xscale("log")
-    return _save(fig, path)
+    handles = [plt.Rectangle((0, 0), 1, 1, color=c) for c in ("tab:orange", "tab:blue")]
+    fig.legend(handles, [f"`{m}` transfer" for m in methods[:2]], loc="lower center", ncol=2)
+    fig.suptitle(
+        "skillsim reproduce · Fig. 5: mentors (squiggly expert or right hand) × trainees, "
+        f"mean over {_count(mentors['windows'], 'squiggly window')} of 20 s per pair",
+        fontsize=10,
+    )
+    return _save(fig, path, rect=(0, 0.07, 1, 1))
 
 
-def closed_loop_figure(loop: dict[str, Any], path: Path) -> Path:
+def closed_loop_figure(loop: dict[str, Any], path: Path, config: dict[str, Any]) -> Path:
     """Changes against the unguided trainee per policy setting; diverged settings marked."""
     plt = pyplot()
-    fig, axes = plt.subplots(1, 3, figsize=(14, 4))
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.4))
     table = loop["table"]
     names = list(table)
     panels = (
-        ("tremor_change_pct", "tremor energy vs unguided (%)"),
-        ("rmse_change_pct", "tracking RMSE vs unguided (%)"),
-        ("mean_force_n", "mean device force (N)"),
+        ("tremor_change_pct", "tremor energy", "change vs unguided (%)"),
+        ("rmse_change_pct", "tracking RMSE", "change vs unguided (%)"),
+        ("mean_force_n", "mean device force", "N"),
     )
-    for ax, (key, title) in zip(axes, panels, strict=True):
+    for ax, (key, title, unit) in zip(axes, panels, strict=True):
         values = [table[n][key] for n in names]
         ax.bar(range(len(names)), [0.0 if v is None else v for v in values])
         for x, (name, v) in enumerate(zip(names, values, strict=True)):
@@ -166,24 +219,34 @@ def closed_loop_figure(loop: dict[str, Any], path: Path) -> Path:
                 )
         ax.axhline(0, color="k", lw=0.8)
         ax.set_xticks(range(len(names)), names, rotation=40, ha="right", fontsize=7)
-        ax.set_title(title)
+        ax.set_title(title, fontsize=10)
+        ax.set_ylabel(unit)
+    fig.suptitle(
+        "skillsim reproduce · closed loop: left hand, whole squiggly trials, "
+        f"{_count(config['seeds'], 'seed')} per setting (mean over the runs that did not "
+        "diverge)",
+        fontsize=10,
+    )
     return _save(fig, path)
 
 
 def trajectory_figure(trajectory: dict[str, Any], path: Path) -> Path:
     """Fig. 6 analogue: one window of the trainee N, the enhanced C and the low-pass of N
     beside the target path, in the plane of the path (``axes``, two of x, y, z), in mm: the
-    whole 20 s window and a close-up of its middle second."""
+    whole 20 s window, a close-up of its middle second, and how far C and the low-pass are
+    from N over that second (the differences the close-up is too coarse to show)."""
     plt = pyplot()
     first, second = trajectory["axes"]
-    fig, panels = plt.subplots(1, 2, figsize=(11, 5), width_ratios=(1, 2))
+    fig, panels = plt.subplots(1, 3, figsize=(12.5, 4.8), width_ratios=(0.55, 1.0, 2.2))
     middle, rate = len(trajectory["N"]) // 2, round(trajectory["rate_hz"])
     spans = (slice(None), slice(middle - rate // 2, middle + rate // 2))
-    for ax, span in zip(panels, spans, strict=True):
-        ax.plot(*(1e3 * trajectory["path"][:, [first, second]].T), color="0.75", lw=4, label="path")
-        for name, colour in (("N", "tab:red"), ("lowpass", "tab:orange"), ("C", "tab:blue")):
+    styles = (("N", "tab:red", 1.6), ("lowpass", "tab:orange", 1.0), ("C", "tab:blue", 1.0))
+    names = {"N": "N (trainee)", "lowpass": "low-pass of N", "C": "C (enhanced)"}
+    for ax, span in zip(panels[:2], spans, strict=True):
+        ax.plot(*(1e3 * trajectory["path"][:, [first, second]].T), color="0.8", lw=4, label="path")
+        for name, colour, width in styles:
             window = 1e3 * trajectory[name][span]
-            ax.plot(window[:, first], window[:, second], color=colour, lw=1.0, label=name)
+            ax.plot(window[:, first], window[:, second], color=colour, lw=width, label=names[name])
         shown = 1e3 * trajectory["N"][span]
         pad = 0.1 * max(np.ptp(shown[:, first]), np.ptp(shown[:, second]))
         ax.set_xlim(shown[:, first].min() - pad, shown[:, first].max() + pad)
@@ -191,13 +254,72 @@ def trajectory_figure(trajectory: dict[str, Any], path: Path) -> Path:
         ax.set_aspect("equal", adjustable="box")
         ax.set_xlabel(f"{'xyz'[first]} (mm)")
         ax.set_ylabel(f"{'xyz'[second]} (mm)")
-    panels[0].set_title(f"{trajectory['label']}: 20 s", fontsize=10)
+    panels[0].set_title("the 20 s window", fontsize=10)
     panels[1].set_title("its middle second", fontsize=10)
-    panels[1].legend(fontsize=8)
+    span = spans[1]
+    seconds = np.arange(span.stop - span.start) / trajectory["rate_hz"]
+    for name, colour, _ in styles[1:]:
+        gap = 1e3 * np.linalg.norm(trajectory[name][span] - trajectory["N"][span], axis=1)
+        panels[2].plot(seconds, gap, "o-", color=colour, ms=3, lw=1.0, label=names[name])
+    panels[2].set_xlabel("time in the middle second (s)")
+    panels[2].set_ylabel("distance from N (mm)")
+    panels[2].set_ylim(bottom=0.0)
+    panels[2].set_title("how far each is from N", fontsize=10)
+    panels[2].legend(fontsize=8)
+    panels[1].legend(fontsize=8, loc="best")
+    fig.suptitle(f"skillsim reproduce · Fig. 6: {trajectory['label']}", fontsize=10)
     return _save(fig, path)
 
 
 # --- skillsim course -------------------------------------------------------------------------
+
+
+#: the test blocks' colours (Okabe & Ito's palette, told apart also in grey and by the
+#: colour-blind): pre-tests light, post-tests, retention and transfer each their own hue
+TEST_COLOURS = ("#999999", "#cccccc", "#56b4e9", "#d55e00", "#009e73", "#cc79a7", "#e69f00")
+#: (lowest, highest) of a measure, where it has them
+RANGES = {"expert_prob": (0.0, 1.0), "skill_score": (0.0, 1.0)}
+
+
+def _curve(rows: list[dict[str, Any]], group: str, key: str) -> dict[str, np.ndarray] | None:
+    """``group``'s ``key`` over the course's steps: mean and std (ddof 1; 0 for one
+    learner) over learners, and which steps are tests; None without any."""
+    mine = [r for r in rows if r["group"] == group and r[key] is not None]
+    steps = sorted({r["step"] for r in mine})
+    if not steps:
+        return None
+    values = [[r[key] for r in mine if r["step"] == s] for s in steps]
+    return {
+        "step": np.array(steps),
+        "mean": np.array([np.mean(v) for v in values]),
+        "std": np.array([np.std(v, ddof=1) if len(v) > 1 else 0.0 for v in values]),
+        "test": np.array([any(r["test"] for r in mine if r["step"] == s) for s in steps]),
+    }
+
+
+def _blocks(rows: list[dict[str, Any]], group: str) -> list[tuple[str, int, int, bool]]:
+    """``group``'s blocks in course order: name, first and last step, whether a test."""
+    spans: list[list] = []
+    for r in sorted((r for r in rows if r["group"] == group), key=lambda r: r["step"]):
+        if spans and spans[-1][0] == r["block"]:
+            spans[-1][2] = r["step"]
+        else:
+            spans.append([r["block"], r["step"], r["step"], bool(r["test"])])
+    return [tuple(span) for span in spans]
+
+
+def _draw_curve(ax, curve: dict[str, np.ndarray], colour, key: str, line: str = "-") -> None:
+    """One group's curve on ``ax``: mean line, ± std band (within the measure's range), test
+    trials filled and practice trials open."""
+    low, high = RANGES.get(key, (-np.inf, np.inf))
+    x, mean, std, tests = curve["step"], curve["mean"], curve["std"], curve["test"]
+    ax.plot(x, mean, line, color=colour, lw=1.2)
+    ax.fill_between(
+        x, np.clip(mean - std, low, high), np.clip(mean + std, low, high), color=colour,
+        alpha=0.18, lw=0,
+    )  # fmt: skip
+    ax.plot(x[tests], mean[tests], "o", color=colour, ms=3.5, ls="none")
+    ax.plot(x[~tests], mean[~tests], "o", mfc="white", color=colour, ms=2.5, ls="none")
 
 
 def learning_curves(
@@ -207,83 +329,96 @@ def learning_curves(
     path: Path,
     title: str,
 ) -> Path:
-    """Tracking RMSE, the graded skill score and SkillNet's P(expert) over a course's trials,
-    mean ± std over learners
-    (the shaded band), one panel row per measure and one colour per group, the groups'
-    curves slightly apart so that none hides another; test trials (unguided) are filled
-    markers, practice trials open ones."""
+    """Tracking RMSE, the graded skill score and SkillNet's P(expert) over a course's
+    trials, mean ± std over learners: one row of panels per measure and one column per
+    group, so that no group hides another, with the first group (the reference) drawn in
+    grey behind the others; test trials (unguided) filled, practice trials open, test blocks
+    shaded and every block named above its trials."""
     plt = pyplot()
-    colours = plt.get_cmap("tab10")
+    palette = [plt.get_cmap("tab10")(k) for k in (0, 1, 2, 3, 4, 5, 6, 8, 9)]  # no grey
+
+    def colour_of(column: int):
+        return palette[column % len(palette)]
+
     keys = ("tracking_rmse_mm", "skill_score", "expert_prob")
-    fig, axes = plt.subplots(len(keys), 1, figsize=(10.0, 9.0), sharex=True)
-    for ax, key in zip(axes, keys, strict=True):
-        for j, group in enumerate(groups):
-            mine = [r for r in rows if r["group"] == group and r[key] is not None]
-            steps = sorted({r["step"] for r in mine})
-            if not steps:
-                continue
-            values = [[r[key] for r in mine if r["step"] == s] for s in steps]
-            mean = np.array([np.mean(v) for v in values])
-            std = np.array([np.std(v, ddof=1) if len(v) > 1 else 0.0 for v in values])
-            x = np.array(steps) + 0.08 * (j - (len(groups) - 1) / 2)
-            colour = colours(j % 10)
-            ax.plot(x, mean, color=colour, lw=1.2, label=group)
-            ax.fill_between(x, mean - std, mean + std, color=colour, alpha=0.12, lw=0)
-            tests = np.array([any(r["test"] for r in mine if r["step"] == s) for s in steps])
-            ax.plot(x[tests], mean[tests], "o", color=colour, ms=4, ls="none")
-            ax.plot(x[~tests], mean[~tests], "o", mfc="none", color=colour, ms=3, ls="none")
-        ax.set_ylabel(labels[key])
-    axes[0].set_yscale("log")  # a field's guided error dwarfs the tests'
+    fig, axes = plt.subplots(
+        len(keys), len(groups), figsize=(1.0 + 2.6 * len(groups), 7.6), sharex=True,
+        sharey="row", squeeze=False,
+    )  # fmt: skip
+    for column, group in enumerate(groups):
+        blocks = _blocks(rows, group)
+        for row, key in enumerate(keys):
+            ax = axes[row][column]
+            for k, (_, first, last, test) in enumerate(blocks):
+                if test:
+                    ax.axvspan(first - 0.5, last + 0.5, color="0.93", lw=0)
+                if k:
+                    ax.axvline(first - 0.5, color="0.75", lw=0.5, ls=":")
+            reference = _curve(rows, groups[0], key)
+            if column > 0 and reference is not None:
+                _draw_curve(ax, reference, "0.6", key, "--")
+            curve = _curve(rows, group, key)
+            if curve is not None:
+                _draw_curve(ax, curve, colour_of(column), key)
+            if column == 0:
+                ax.set_ylabel(labels[key])
+        axes[0][column].set_title(group, fontsize=10, color=colour_of(column), pad=34)
+        for k, (name, first, last, _) in enumerate(blocks):
+            axes[0][column].annotate(  # on three levels, so that short blocks' names do not overlap
+                name, ((first + last) / 2, 1.02 + 0.08 * (k % 3)),
+                xycoords=("data", "axes fraction"), ha="center", fontsize=6,
+            )  # fmt: skip
+        axes[-1][column].set_xlabel("trial of the course")
+    axes[0][0].set_yscale("log")  # a field's guided error dwarfs the tests'
     ticker = plt.matplotlib.ticker
-    axes[0].yaxis.set_major_locator(ticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
-    axes[0].yaxis.set_major_formatter(ticker.FormatStrFormatter("%g"))
-    axes[0].yaxis.set_minor_formatter(ticker.NullFormatter())
-    axes[-1].set_xlabel("trial of the course (filled: test trials, unguided; open: practice)")
-    fig.suptitle(f"{title}: learning curves, mean ± std over learners", fontsize=10)
-    fig.legend(*axes[0].get_legend_handles_labels(), loc="center right", fontsize=8, frameon=False)
-    return _save(fig, path, rect=(0, 0, 0.85, 0.96))
+    axes[0][0].yaxis.set_major_locator(ticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+    axes[0][0].yaxis.set_major_formatter(ticker.FormatStrFormatter("%g"))
+    axes[0][0].yaxis.set_minor_formatter(ticker.NullFormatter())
+    reference = f"; dashed grey: {groups[0]}, for reference" if len(groups) > 1 else ""
+    fig.suptitle(
+        f"{title}\nlearning curves: mean ± std over learners (band); filled: test trials "
+        f"(unguided, shaded blocks), open: practice{reference}",
+        fontsize=10,
+    )
+    return _save(fig, path)
 
 
 def test_bars(groups: dict[str, dict[str, Any]], path: Path, title: str) -> Path:
-    """Tracking RMSE of every test block per group, mean with its 95 % confidence interval
-    over learners; the axis starts near the smallest figure, so that the differences the
-    study rests on show."""
+    """Tracking RMSE of every test block per group, mean and 95 % confidence interval over
+    learners, as points with whiskers joined in test order (no bars: the axis does not start
+    at 0, so that the differences the study rests on show)."""
     plt = pyplot()
     tests = list(
         dict.fromkeys(
             name for entry in groups.values() for name, b in entry["blocks"].items() if b["test"]
         )
     )
-    colours = plt.get_cmap("tab10")
-    fig, ax = plt.subplots(figsize=(1.6 + 1.4 * max(1, len(groups)), 3.8))
+    fig, ax = plt.subplots(figsize=(1.8 + 1.4 * max(1, len(groups)), 4.2))
     width = 0.8 / max(1, len(tests))
-    lows = []
-    for j, test in enumerate(tests):
-        means, errors = [], [[], []]
-        for entry in groups.values():
+    for g, entry in enumerate(groups.values()):
+        points = []
+        for j, test in enumerate(tests):
             described = entry["blocks"].get(test, {}).get("tracking_rmse_mm")
-            mean = described["mean"] if described else None
-            ci = described["ci"] if described else None
-            means.append(np.nan if mean is None else mean)
-            errors[0].append(0.0 if ci is None else mean - ci[0])
-            errors[1].append(0.0 if ci is None else ci[1] - mean)
-            if ci is not None:
-                lows.append(ci[0])
-        x = np.arange(len(groups)) + (j - (len(tests) - 1) / 2) * width
-        label = test.replace("_", " ")
-        ax.bar(x, means, width, yerr=errors, capsize=2, color=colours(j % 10), label=label)
-    if lows:
-        ax.set_ylim(bottom=max(0.0, 0.9 * min(lows)))
+            if not described or described["mean"] is None:
+                continue
+            x, mean, ci = g + (j - (len(tests) - 1) / 2) * width, described["mean"], described["ci"]
+            error = None if ci is None else [[mean - ci[0]], [ci[1] - mean]]
+            colour = TEST_COLOURS[j % len(TEST_COLOURS)]
+            ax.errorbar(
+                x, mean, yerr=error, fmt="o", color=colour, mec="black", mew=0.5, ms=6, capsize=2,
+                ecolor="0.3", label=test.replace("_", " ") if g == 0 else None,
+            )  # fmt: skip
+            points.append((x, mean))
+        if points:
+            ax.plot(*zip(*points, strict=True), color="0.7", lw=0.8, zorder=0)
     ax.set_xticks(range(len(groups)), list(groups), rotation=15)
     ax.set_ylabel("tracking RMSE (mm), unguided")
-    ax.set_title(f"{title}: tests, mean and 95 % CI over learners", fontsize=9)
+    ax.grid(axis="y", color="0.92")
+    ax.set_title(f"{title}\ntests: mean and 95 % CI over learners", fontsize=9)
     ax.legend(
-        fontsize=8,
-        ncol=min(len(tests), 6),
-        frameon=False,
-        loc="upper center",
-        bbox_to_anchor=(0.5, -0.18),
-    )
+        fontsize=8, ncol=min(len(tests), 7), frameon=False, loc="upper center",
+        bbox_to_anchor=(0.5, -0.2),
+    )  # fmt: skip
     return _save(fig, path)
 
 
@@ -330,5 +465,5 @@ def validation_curve(
         )
     axes[-1].set_xlabel("trial")
     axes[0].legend(fontsize=7, frameon=False, loc="best")
-    fig.suptitle(f"{title}: mean and 95 % CI over learners", fontsize=10)
-    return _save(fig, path, rect=(0, 0, 1, 0.92))
+    fig.suptitle(f"{title}\nmean and 95 % CI over learners (band)", fontsize=9)
+    return _save(fig, path, rect=(0, 0, 1, 0.9))

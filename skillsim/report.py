@@ -236,6 +236,7 @@ def mentors_summary(model, outputs: dict[str, Any]) -> dict[str, Any]:
         for name in MENTORS:
             for who in MENTOR_TRAINEES:
                 rows = outputs[f"mentors/{method}/{name}/{who}"]
+                windows = len(rows)
                 table[(method, name, who)] = {
                     "expert_before": float(
                         np.mean([r["windows"]["N"]["expert_prob"] for r in rows])
@@ -276,6 +277,7 @@ def mentors_summary(model, outputs: dict[str, Any]) -> dict[str, Any]:
             for (method, mentor, who), row in table.items()
         ],
         "claims": claims,
+        "windows": windows,  # per method x mentor x trainee
         "mentor_expert_prob": {
             name: float(expert_probability(model, mentors.load(name).T[None])[0])
             for name in MENTORS
@@ -507,9 +509,14 @@ def _transfer_section(results: dict[str, Any]) -> list[str]:
             f"{s['lowpass_noise_change_pct']:+.0f} % | "
             f"{100 * s['tremor_and_noise_below_N']:.0f} % | "
             f"{100 * s['tremor_below_lowpass']:.0f} / {100 * s['noise_below_lowpass']:.0f} / "
-            f"{100 * s['expert_above_lowpass']:.0f} % | {s['stop_reasons']} |"
+            f"{100 * s['expert_above_lowpass']:.0f} % | {_counts(s['stop_reasons'])} |"
         )
     return lines
+
+
+def _counts(counts: dict[str, int]) -> str:
+    """``{"target": 29, "deviation bound": 1}`` as ``target 29, deviation bound 1``."""
+    return ", ".join(f"{name} {count}" for name, count in counts.items())
 
 
 def _hands_and_mentors_section(results: dict[str, Any]) -> list[str]:

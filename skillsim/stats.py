@@ -47,6 +47,23 @@ def describe(values: Sequence[float | None]) -> dict[str, Any]:
     return {"n": n, "mean": mean, "std": std, "ci": ci}
 
 
+def mean_std_text(
+    mean: float | None,
+    std: float | None,
+    digits: tuple[int, int] = (4, 2),
+    sep: str = " ± ",
+    single: str = " (n = 1)",
+) -> str:
+    """``mean ± std`` to ``digits`` significant digits; the mean and ``single`` where the
+    std is undefined (None or NaN: one value), and ``n/a`` without a mean."""
+    if mean is None or not math.isfinite(mean):
+        return "n/a"
+    text = f"{mean:.{digits[0]}g}"
+    if std is None or not math.isfinite(std):
+        return text + single
+    return f"{text}{sep}{std:.{digits[1]}g}"
+
+
 def _effect_size(a: np.ndarray, b: np.ndarray, paired: bool) -> float | None:
     """Hedges' g of a - b (pooled SD, small-sample corrected), or d_z of the pairs' differences
     when ``paired``; None without spread."""

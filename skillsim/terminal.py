@@ -106,9 +106,15 @@ def run_table(figures: dict[str, Any]) -> Table:
         ("peak device force", f"{figures['peak_force_n']:.3f} N"),
         *(
             [
-                ("guided samples", f"{100 * figures['guided_fraction']:.0f} %"),
-                ("mean novice probability (eps)", f"{figures['mean_novice_prob']:.3f}"),
-                ("max deviation |C - N|", f"{figures['max_deviation_mm']:.3f} mm"),
+                ("samples with the skill transfer on", f"{100 * figures['guided_fraction']:.0f} %"),
+                (
+                    "P(expert) of the last 20 s, as judged while guiding (gain 1 - P)",
+                    f"{1 - figures['mean_novice_prob']:.3f}",
+                ),
+                (
+                    "enhanced path's largest distance from the trainee's",
+                    f"{figures['max_deviation_mm']:.3f} mm",
+                ),
             ]
             if guided
             else []
@@ -223,6 +229,8 @@ def compare_tables(
     compare``); ``summary`` maps (policy, hand) to its runs, diverged runs and (mean, std) of
     every measure in ``labels``. A policy without figures for a hand (its runs failed) has
     no column there, and a hand without any has no table."""
+    from skillsim.stats import mean_std_text  # scipy: only once a comparison has run
+
     tables = []
     for hand in hands:
         shown = [policy for policy in policies if (policy, hand) in summary]
@@ -235,6 +243,7 @@ def compare_tables(
         entries = [summary[(policy, hand)] for policy in shown]
         table.add_row("diverged runs", *(f"{e['diverged']}/{e['runs']}" for e in entries))
         for measure, label in labels.items():
-            table.add_row(label, *(f"{e[measure][0]:.3g}\n±{e[measure][1]:.2g}" for e in entries))
+            cells = (mean_std_text(*e[measure], (3, 2), "\n±", "") for e in entries)
+            table.add_row(label, *cells)
         tables.append(table)
     return tables

@@ -107,11 +107,14 @@ class HandProfile:
             "N s/m for this mass and stiffness",
             self.damping_ns_m,
         )
+        shortest = self.min_correction_time_s
         require(
-            self.correction_time_s >= self.min_correction_time_s - 1e-12,
+            self.correction_time_s >= shortest - 1e-12,
             "correction_time_s",
             f"at least 1.5 delay_s + 2 (mass_kg + {DEVICE_MASS_KG}) / damping_ns_m = "
-            f"{self.min_correction_time_s:.3g} s (else the delayed visual correction oscillates)",
+            f"{shortest:.3g} s (else the delayed visual correction oscillates): set it to "
+            f"{math.ceil(1e3 * shortest) / 1e3:g} or more (--hand-param correction_time_s=...), "
+            "or choose a shorter delay",
             self.correction_time_s,
         )
         require(
@@ -376,16 +379,15 @@ HAND_FLAGS: dict[str, tuple[str, float]] = {
 def hand_overrides(
     base: HandProfile, flags: dict[str, float | None], params: tuple[str, ...]
 ) -> HandProfile:
-    """``base`` with the command-line hand overrides applied: the unit-converted shortcut
-    ``flags`` first, then ``--hand-param KEY=VALUE`` (SI). Errors name the flag."""
+    """``base`` with the command-line hand overrides applied together (so that one may make
+    room for another, e.g. a longer delay and a longer correction time): the unit-converted
+    shortcut ``flags``, then ``--hand-param KEY=VALUE`` (SI; the later wins). Errors name
+    the options whose field is at fault (else every override)."""
+    changes: dict[str, tuple[float, str]] = {}  # field -> (SI value, the option that set it)
     for flag, value in flags.items():
-        if value is None:
-            continue
-        field, factor = HAND_FLAGS[flag]
-        try:
-            base = replace(base, "hand", **{field: value * factor})
-        except ConfigError as exc:
-            raise ConfigError(f"--{flag.replace('_', '-')} {value}: {exc}") from None
+        if value is not None:
+            field, factor = HAND_FLAGS[flag]
+            changes[field] = (value * factor, f"--{flag.replace('_', '-')} {value}")
     for param in params:
         key, sep, text = param.partition("=")
         try:
@@ -394,8 +396,17 @@ def hand_overrides(
             value = None
         if not sep or value is None:
             raise ConfigError(f"--hand-param {param!r}: expected KEY=NUMBER, e.g. jerk_amp_m=5e-4")
-        try:
-            base = replace(base, "hand", **{key.strip(): value})
-        except ConfigError as exc:
-            raise ConfigError(f"--hand-param {param!r}: {exc}") from None
-    return base
+        changes[key.strip()] = (value, f"--hand-param {param!r}")
+    if not changes:
+        return base
+    try:
+        return replace(base, "hand", **{field: value for field, (value, _) in changes.items()})
+    except ConfigError as exc:
+        message = str(exc)
+        named = [
+            source
+            for field, (_, source) in changes.items()
+            if f"hand.{field}:" in message or repr(field) in message
+        ]
+        sources = named or [source for _, source in changes.values()]
+        raise ConfigError(f"{', '.join(sources)}: {message}") from None

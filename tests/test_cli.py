@@ -273,6 +273,9 @@ def test_reproduce_writes_report_figures_and_json(tmp_path, capsys):
     assert skill["max_deviation_mm_worst"] <= 1.0 and skill["tremor_and_noise_below_N"] == 1.0
     assert results["hands"]["total"] == 2
     assert "Closed loop" in stdout_text
+    report = (out / "report.md").read_text()
+    assert "{" not in report and "stops |" in report  # the stop reasons as words, not a dict
+    assert results["mentors"]["windows"] == 3  # per pair: what fig5's title says
 
 
 @pytest.mark.parametrize(
@@ -297,7 +300,7 @@ def test_run_guided_recording_holds_the_guidance(tmp_path, capsys):
     code, out, _ = run_cli(
         ["run", "--hand", "left", "--duration", "4", "--record", str(rrd)], capsys
     )
-    assert code == 0 and "mean novice probability" in out
+    assert code == 0 and "as judged while guiding" in out
     stored = str(RrdReader(str(rrd)).store().summary())
     for entity in ("world/guidance/enhanced", "world/guidance/reference", "plots/novice_prob"):
         assert entity in stored
@@ -314,3 +317,25 @@ def test_run_takes_a_users_policy(tmp_path, capsys):
     data = strict_json(path)
     assert data["guidance"] == "tests.test_policies:push_up"
     assert data["mean_force_n"] == pytest.approx(0.5, abs=1e-9)
+
+
+def test_hand_flags_apply_together_so_that_one_makes_room_for_another(tmp_path, capsys):
+    path = tmp_path / "h.json"
+    alone = ["run", "--duration", "2", "--delay", "0.18"]
+    code, _, err = run_cli(alone, capsys)
+    assert code == 2 and "correction_time_s=" in err and "or more" in err  # says how to fix it
+    code, _, _ = run_cli(
+        [*alone, "--hand-param", "correction_time_s=0.471", "--json", str(path)], capsys
+    )
+    hand = strict_json(path)["config"]["hand"]
+    assert code == 0 and hand["delay_s"] == 0.18 and hand["correction_time_s"] == 0.471
+
+
+def test_one_seed_compares_without_nan(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    args = ["compare", "--policies", "none", "--hands", "left", "--seeds", "1", "--duration",
+            "2", "--workers", "1", "--out", str(out)]  # fmt: skip
+    code, printed, _ = run_cli(args, capsys)
+    summary = (out / "summary.md").read_text()
+    assert code == 0 and "nan" not in summary.lower() and "nan" not in printed.lower()
+    assert "(n = 1)" in summary

@@ -73,9 +73,16 @@ mentor_option = option(
 )
 
 
-def hand_option(default: str):
-    """``--hand``, one of the named profiles."""
-    return option("--hand", type=click.Choice(sorted(PROFILES)), default=default)
+def hand_option(default: str, why: str):
+    """``--hand``, one of the named profiles; ``why`` says why the command's default is
+    ``default``."""
+    return option(
+        "--hand",
+        type=click.Choice(sorted(PROFILES)),
+        default=default,
+        help=f"The trainee's hand profile: right (dominant), left (non-dominant), expert or "
+        f"novice. Default {default}: {why}.",
+    )
 
 
 def duration_option(help: str):

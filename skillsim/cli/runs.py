@@ -39,7 +39,7 @@ from skillsim.transfer import PaperTransferConfig, SkillTransferConfig
 
 @cli.command()
 @scenario_option
-@hand_option("right")
+@hand_option("right", "the trainee's own, dominant hand")
 @option(
     "--guidance",
     default="skill",
@@ -129,7 +129,7 @@ def run(
 @cli.command()
 @click.argument("file", required=False, type=PATH)
 @option("--scenario", help="Simulate this scenario [default: squiggly].")
-@hand_option("right")
+@hand_option("right", "the trainee's own, dominant hand")
 @seed_option
 @duration_option("Simulated seconds [default: the scenario's].")
 @weights_option
@@ -177,7 +177,7 @@ def assess(
 
 @cli.command()
 @scenario_option
-@hand_option("left")
+@hand_option("left", "the paper's trainee of Fig. 6, whose window has tremor to remove")
 @option("--method", type=click.Choice(["paper", "skill"]), default="skill")
 @mentor_option
 @seed_option

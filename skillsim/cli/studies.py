@@ -258,7 +258,8 @@ def compare_command(
     with terminal.progress("comparing", "runs", len(policies) * len(hands) * seeds) as update:
         rows, written = compare.sweep(config, out, backend, resume, lambda done, _: update(done))
     labels = {measure: compare.LABELS[measure] for measure in compare.SUMMARY}
-    title = f"{scenario} · {{}} hand · {seeds} paired seeds · mean ± std".format
+    spread = "mean ± std" if seeds > 1 else "one seed: no std"
+    title = f"{scenario} · {{}} hand · {seeds} paired seeds · {spread}".format
     summary = compare.table(rows, measures=compare.SUMMARY)
     for table in terminal.compare_tables(summary, labels, policies, hands, title):
         terminal.stdout.print(table)
@@ -334,7 +335,12 @@ def _course_plan(
     help="Comma-separated policies to train with, a group each (as --guidance of `skillsim "
     "run` takes them).",
 )
-@option("--hand", default=CourseConfig.hand, help="A profile, or cohort:expert/cohort:novice.")
+@option(
+    "--hand",
+    default=CourseConfig.hand,
+    help="A profile, or cohort:expert/cohort:novice (a new draw per learner). Default "
+    f"{CourseConfig.hand}: a course trains novices.",
+)
 @option("--learners", type=click.IntRange(1, 1000), default=CourseConfig.learners)
 @option("--sessions", type=click.IntRange(1, 100), default=CourseConfig.sessions)
 @option("--trials", type=click.IntRange(1, 1000), default=CourseConfig.trials, help="Per session.")

@@ -332,7 +332,7 @@ def markdown(rows: list[dict[str, Any]], config: CompareConfig) -> str:
 
 def _figure_title(config: CompareConfig) -> str:
     """What a comparison ran: the scenario, its trials' length and the seeds."""
-    seconds = config.duration_s or scenario_mod.load(config.scenario).duration_s
+    seconds = config.duration_s or scenario_mod.load(config.scenario).timing.duration_s
     last = config.first_seed + config.seeds - 1
     return (
         f"skillsim compare · {config.scenario} · trials of {seconds:g} s · seeds "

@@ -267,3 +267,14 @@ def test_compare_in_batches_gives_the_rows_of_runs_alone():
         for seed in range(2)
     ]
     assert rows == alone
+
+
+@pytest.mark.parametrize(
+    ("duration", "shown"), [(None, "trials of 60 s"), (12.5, "trials of 12.5 s")]
+)
+def test_the_comparison_figure_says_what_ran(duration, shown):
+    from skillsim import compare
+
+    config = compare.CompareConfig(policies=("none", "skill"), seeds=3, duration_s=duration)
+    title = compare._figure_title(config)  # the scenario's own length when none is given
+    assert shown in title and "squiggly" in title and "seeds 0–2" in title

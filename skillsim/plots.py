@@ -342,7 +342,7 @@ def learning_curves(
 
     keys = ("tracking_rmse_mm", "skill_score", "expert_prob")
     fig, axes = plt.subplots(
-        len(keys), len(groups), figsize=(1.0 + 2.6 * len(groups), 7.6), sharex=True,
+        len(keys), len(groups), figsize=(max(6.5, 1.0 + 2.6 * len(groups)), 7.6), sharex=True,
         sharey="row", squeeze=False,
     )  # fmt: skip
     for column, group in enumerate(groups):
@@ -369,18 +369,28 @@ def learning_curves(
                 xycoords=("data", "axes fraction"), ha="center", fontsize=6,
             )  # fmt: skip
         axes[-1][column].set_xlabel("trial of the course")
-    axes[0][0].set_yscale("log")  # a field's guided error dwarfs the tests'
-    ticker = plt.matplotlib.ticker
-    axes[0][0].yaxis.set_major_locator(ticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
-    axes[0][0].yaxis.set_major_formatter(ticker.FormatStrFormatter("%g"))
-    axes[0][0].yaxis.set_minor_formatter(ticker.NullFormatter())
+    low, high = axes[0][0].get_ylim()
+    if high > 4 * max(low, 1e-9):  # a field's guided error dwarfs the tests': a log scale
+        axes[0][0].set_yscale("log")
+        ticker = plt.matplotlib.ticker
+        axes[0][0].yaxis.set_major_locator(ticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+        axes[0][0].yaxis.set_major_formatter(ticker.FormatStrFormatter("%g"))
+        axes[0][0].yaxis.set_minor_formatter(ticker.NullFormatter())
     reference = f"; dashed grey: {groups[0]}, for reference" if len(groups) > 1 else ""
-    fig.suptitle(
+    text = (
         f"{title}\nlearning curves: mean ± std over learners (band); filled: test trials "
-        f"(unguided, shaded blocks), open: practice{reference}",
-        fontsize=10,
+        f"(unguided, shaded blocks), open: practice{reference}"
     )
+    fig.suptitle(_wrapped(text, fig.get_figwidth()), fontsize=10)
     return _save(fig, path)
+
+
+def _wrapped(text: str, width_in: float, points: float = 10.0) -> str:
+    """``text``'s lines wrapped to a figure ``width_in`` inches wide at ``points`` pt."""
+    import textwrap
+
+    chars = max(20, int(width_in * 120 / points))
+    return "\n".join(textwrap.fill(line, chars) for line in text.splitlines())
 
 
 def test_bars(groups: dict[str, dict[str, Any]], path: Path, title: str) -> Path:
@@ -414,7 +424,10 @@ def test_bars(groups: dict[str, dict[str, Any]], path: Path, title: str) -> Path
     ax.set_xticks(range(len(groups)), list(groups), rotation=15)
     ax.set_ylabel("tracking RMSE (mm), unguided")
     ax.grid(axis="y", color="0.92")
-    ax.set_title(f"{title}\ntests: mean and 95 % CI over learners", fontsize=9)
+    ax.set_title(
+        _wrapped(f"{title}\ntests: mean and 95 % CI over learners", fig.get_figwidth(), 9),
+        fontsize=9,
+    )
     ax.legend(
         fontsize=8, ncol=min(len(tests), 7), frameon=False, loc="upper center",
         bbox_to_anchor=(0.5, -0.2),
@@ -465,5 +478,5 @@ def validation_curve(
         )
     axes[-1].set_xlabel("trial")
     axes[0].legend(fontsize=7, frameon=False, loc="best")
-    fig.suptitle(f"{title}\nmean and 95 % CI over learners (band)", fontsize=9)
+    fig.suptitle(_wrapped(f"{title}\nmean and 95 % CI over learners (band)", 9.0, 9), fontsize=9)
     return _save(fig, path, rect=(0, 0, 1, 0.9))

@@ -11,12 +11,12 @@ steps C <- C - lambda dL/dC on L = alpha L_intention + beta L_skill, C in metres
   entry is the mean product of two channels, as in Gatys et al. up to a constant).
 * L_intention = ||C - N|| (Frobenius, m; "trajectory") or ||f_C - f_N|| (latent vectors).
   The trajectory form's gradient is zero at C = N, so alpha does nothing on the first step.
-* The step acts on metres, and the change per step scales with 1/unit²: an earlier
-  prototype expected millimetres, but with this SkillNet (log-spectrum input) one
+* The step acts on metres, and the change per step scales with 1/unit²: an estimate
+  before the implementation expected millimetres, but with this SkillNet (log-spectrum input) one
   step of lambda = 0.1 moves C by tenths of a metre (``docs/reproduce``). Nothing bounds the
   deviation; it is reported.
 
-``skill`` (the product's). What the prototype and our measurements showed: SkillNet's Gram
+``skill`` (the product's). What our measurements showed: SkillNet's Gram
 and classifier gradients raise the expert probability by adding high-frequency content, not
 by removing tremor. The product therefore looks for the smallest deviation that reaches the
 mentor's level: C minimises a unit-free smoothness prior, the minimum-jerk energy

@@ -349,11 +349,7 @@ def learning_curves(
         blocks = _blocks(rows, group)
         for row, key in enumerate(keys):
             ax = axes[row][column]
-            for k, (_, first, last, test) in enumerate(blocks):
-                if test:
-                    ax.axvspan(first - 0.5, last + 0.5, color="0.93", lw=0)
-                if k:
-                    ax.axvline(first - 0.5, color="0.75", lw=0.5, ls=":")
+            _mark_blocks(ax, blocks)
             reference = _curve(rows, groups[0], key)
             if column > 0 and reference is not None:
                 _draw_curve(ax, reference, "0.6", key, "--")
@@ -369,13 +365,7 @@ def learning_curves(
                 xycoords=("data", "axes fraction"), ha="center", fontsize=6,
             )  # fmt: skip
         axes[-1][column].set_xlabel("trial of the course")
-    low, high = axes[0][0].get_ylim()
-    if high > 4 * max(low, 1e-9):  # a field's guided error dwarfs the tests': a log scale
-        axes[0][0].set_yscale("log")
-        ticker = plt.matplotlib.ticker
-        axes[0][0].yaxis.set_major_locator(ticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
-        axes[0][0].yaxis.set_major_formatter(ticker.FormatStrFormatter("%g"))
-        axes[0][0].yaxis.set_minor_formatter(ticker.NullFormatter())
+    _log_scale_if_wide(axes[0][0])
     reference = f"; dashed grey: {groups[0]}, for reference" if len(groups) > 1 else ""
     text = (
         f"{title}\nlearning curves: mean ± std over learners (band); filled: test trials "
@@ -383,6 +373,27 @@ def learning_curves(
     )
     fig.suptitle(_wrapped(text, fig.get_figwidth()), fontsize=10)
     return _save(fig, path)
+
+
+def _mark_blocks(ax, blocks: list[tuple[str, int, int, bool]]) -> None:
+    """The test blocks of :func:`_blocks` shaded on ``ax``, and every block's start dotted."""
+    for k, (_, first, last, test) in enumerate(blocks):
+        if test:
+            ax.axvspan(first - 0.5, last + 0.5, color="0.93", lw=0)
+        if k:
+            ax.axvline(first - 0.5, color="0.75", lw=0.5, ls=":")
+
+
+def _log_scale_if_wide(ax) -> None:
+    """A log scale on ``ax`` (ticks at 1, 2, 5 per decade) where its values span more than
+    4x: a field's guided error dwarfs the tests'."""
+    low, high = ax.get_ylim()
+    if high > 4 * max(low, 1e-9):
+        ticker = pyplot().matplotlib.ticker
+        ax.set_yscale("log")
+        ax.yaxis.set_major_locator(ticker.LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+        ax.yaxis.set_major_formatter(ticker.FormatStrFormatter("%g"))
+        ax.yaxis.set_minor_formatter(ticker.NullFormatter())
 
 
 def _wrapped(text: str, width_in: float, points: float = 10.0) -> str:

@@ -106,13 +106,13 @@ def run_table(figures: dict[str, Any]) -> Table:
         ("peak device force", f"{figures['peak_force_n']:.3f} N"),
         *(
             [
-                ("samples with the skill transfer on", f"{100 * figures['guided_fraction']:.0f} %"),
+                ("samples guided (skill transfer on)", f"{100 * figures['guided_fraction']:.0f} %"),
                 (
-                    "P(expert) of the last 20 s, as judged while guiding (gain 1 - P)",
+                    "P(expert) judged while guiding (gain 1 - P)",
                     f"{1 - figures['mean_novice_prob']:.3f}",
                 ),
                 (
-                    "enhanced path's largest distance from the trainee's",
+                    "enhanced path's largest distance |C - N|",
                     f"{figures['max_deviation_mm']:.3f} mm",
                 ),
             ]

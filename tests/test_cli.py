@@ -300,7 +300,7 @@ def test_run_guided_recording_holds_the_guidance(tmp_path, capsys):
     code, out, _ = run_cli(
         ["run", "--hand", "left", "--duration", "4", "--record", str(rrd)], capsys
     )
-    assert code == 0 and "as judged while guiding" in out
+    assert code == 0 and "judged while guiding" in out
     stored = str(RrdReader(str(rrd)).store().summary())
     for entity in ("world/guidance/enhanced", "world/guidance/reference", "plots/novice_prob"):
         assert entity in stored

@@ -274,9 +274,17 @@ def trajectory_figure(trajectory: dict[str, Any], path: Path) -> Path:
 # --- skillsim course -------------------------------------------------------------------------
 
 
-#: the test blocks' colours (Okabe & Ito's palette, told apart also in grey and by the
-#: colour-blind): pre-tests light, post-tests, retention and transfer each their own hue
-TEST_COLOURS = ("#999999", "#cccccc", "#56b4e9", "#d55e00", "#009e73", "#cc79a7", "#e69f00")
+#: the test blocks' colours by name (Okabe & Ito's palette, told apart also in grey and by
+#: the colour-blind): pre-tests grey, post-tests, retention and transfer each their own hue;
+#: other test blocks take the rest in turn
+TEST_COLOURS = {
+    "pre": "#999999",
+    "pre_transfer": "#cccccc",
+    "post": "#56b4e9",
+    "retention": "#d55e00",
+    "transfer": "#009e73",
+}
+OTHER_TEST_COLOURS = ("#cc79a7", "#e69f00", "#0072b2", "#f0e442")
 #: (lowest, highest) of a measure, where it has them
 RANGES = {"expert_prob": (0.0, 1.0), "skill_score": (0.0, 1.0)}
 
@@ -414,7 +422,7 @@ def test_bars(groups: dict[str, dict[str, Any]], path: Path, title: str) -> Path
             name for entry in groups.values() for name, b in entry["blocks"].items() if b["test"]
         )
     )
-    fig, ax = plt.subplots(figsize=(1.8 + 1.4 * max(1, len(groups)), 4.2))
+    fig, ax = plt.subplots(figsize=(max(5.0, 1.8 + 1.4 * len(groups)), 4.2))
     width = 0.8 / max(1, len(tests))
     for g, entry in enumerate(groups.values()):
         points = []
@@ -424,7 +432,7 @@ def test_bars(groups: dict[str, dict[str, Any]], path: Path, title: str) -> Path
                 continue
             x, mean, ci = g + (j - (len(tests) - 1) / 2) * width, described["mean"], described["ci"]
             error = None if ci is None else [[mean - ci[0]], [ci[1] - mean]]
-            colour = TEST_COLOURS[j % len(TEST_COLOURS)]
+            colour = TEST_COLOURS.get(test, OTHER_TEST_COLOURS[j % len(OTHER_TEST_COLOURS)])
             ax.errorbar(
                 x, mean, yerr=error, fmt="o", color=colour, mec="black", mew=0.5, ms=6, capsize=2,
                 ecolor="0.3", label=test.replace("_", " ") if g == 0 else None,

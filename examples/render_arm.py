@@ -2,13 +2,16 @@
 left-hand squiggly trial, drawn in ``models/scene.xml`` (base plate, floor, light), the
 target path (green) and the stylus tip's path (red).
 
-    MUJOCO_GL=egl python examples/render_arm.py --out docs/images/arm.png
+    python examples/render_arm.py --out docs/images/arm.png   # MUJOCO_GL=egl unless set
 """
 
 from __future__ import annotations
 
-import argparse
 import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # headless; read when mujoco is first imported
+
+import argparse
 from pathlib import Path
 
 import mujoco
@@ -78,7 +81,6 @@ def main() -> None:
     parser.add_argument("--width", type=int, default=960)
     parser.add_argument("--height", type=int, default=640)
     args = parser.parse_args()
-    os.environ.setdefault("MUJOCO_GL", "egl")
     frame = render(args.seconds, args.width, args.height)
     import matplotlib.image
 

@@ -100,3 +100,18 @@ def test_the_protocol_example_loads(tmp_path):
     study = protocol.load(path)
     assert [g.name for g in study.groups] == ["guided", "unguided"]
     assert study.contrasts[0].smallest_effect == 0.05 and study.learner.rate_spread == 0.3
+
+
+def test_the_arm_picture_renders_headless(tmp_path):
+    import matplotlib.image
+
+    out = tmp_path / "arm.png"
+    args = ["--out", str(out), "--seconds", "8", "--width", "320", "--height", "240"]
+    script = ROOT / "examples" / "render_arm.py"
+    result = subprocess.run([sys.executable, str(script), *args], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    frame = (255 * matplotlib.image.imread(out)[..., :3]).astype(int)
+    assert frame.shape == (240, 320, 3)
+    r, g, b = (frame[..., k] for k in range(3))
+    assert ((g > 150) & (r < 120)).sum() > 20  # the path, green
+    assert ((r > 100) & (r > 2.5 * g) & (r > 2.5 * b)).sum() > 10  # the tip's, red (not orange)

@@ -467,7 +467,10 @@ def validation_curve(
     plt = pyplot()
     colours = plt.get_cmap("tab10")
     groups = list(dict.fromkeys(r["group"] for r in rows))
-    fig, axes = plt.subplots(len(curves), 1, figsize=(9.0, 2.6 * len(curves) + 0.6), sharex=True)
+    text = _wrapped(f"{title}\nmean and 95 % CI over learners (band)", 9.0, 9)
+    top_in = 0.1 + 0.16 * len(text.splitlines())  # the title (tight_layout fits the rest)
+    height = 2.6 * len(curves) + 0.6 + top_in
+    fig, axes = plt.subplots(len(curves), 1, figsize=(9.0, height), sharex=True)
     axes = np.atleast_1d(axes)
     for ax, (key, label) in zip(axes, curves, strict=True):
         for j, group in enumerate(groups):
@@ -490,12 +493,14 @@ def validation_curve(
             ax.axvline(starts[name] - 0.5, color="0.5", lw=0.6, ls=":")
         axes[0].annotate(  # on three levels, so that short blocks' names do not overlap
             name,
-            (starts[name] - 0.4, 1.01 + 0.07 * (k % 3)),
+            (starts[name] - 0.4, 1.0),
             xycoords=("data", "axes fraction"),
+            xytext=(0, 2 + 9 * (k % 3)),  # points above the axes, whatever their height
+            textcoords="offset points",
             va="bottom",
             fontsize=7,
         )
     axes[-1].set_xlabel("trial")
     axes[0].legend(fontsize=7, frameon=False, loc="best")
-    fig.suptitle(_wrapped(f"{title}\nmean and 95 % CI over learners (band)", 9.0, 9), fontsize=9)
-    return _save(fig, path, rect=(0, 0, 1, 0.9))
+    fig.suptitle(text, fontsize=9)
+    return _save(fig, path, rect=(0, 0, 1, 1 - top_in / height))

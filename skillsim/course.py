@@ -768,13 +768,13 @@ def _design(protocol: Protocol) -> str:
     )
 
 
-def figure_title(protocol: Protocol) -> str:
-    """The title of a protocol's figures (``skillsim course``'s and ``validate``'s): the
-    protocol and its design, on two lines."""
+def figure_title(protocol: Protocol, command: str = "course") -> str:
+    """The title of the figures ``skillsim command`` makes of ``protocol`` (``validate`` runs
+    each experiment's protocol as a course): the protocol and its design, on two lines."""
     import textwrap
 
     names = ", ".join(g.name for g in protocol.groups)
-    head = textwrap.shorten(f"skillsim · protocol {protocol.name}", 110, placeholder=" …")
+    head = textwrap.shorten(f"skillsim {command} · {protocol.name}", 110, placeholder=" …")
     return f"{head}\n{_design(protocol)}; groups: {names}"
 
 

@@ -381,7 +381,7 @@ def run(
         verdict, figures = experiment.judge(rows, protocol)
         figure = out / name / "validation.png"
         blocks = list(dict.fromkeys(b.name for g in protocol.groups for b in g.blocks))
-        title = course.figure_title(protocol)
+        title = course.figure_title(protocol, "validate")
         plots.validation_curve(rows, blocks, list(experiment.curves), figure, title)
         results.append(
             {

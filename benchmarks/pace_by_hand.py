@@ -1,6 +1,6 @@
 """Self-paced task time by hand: three laps of the squiggly line at each profile's own pace
 (``skillsim.pace``), unguided, seeds 0-4, the mean and std of ``task_time_s`` and the lap
-each chose (the README's table).
+each chose (the table in docs/skill.md).
 
     python benchmarks/pace_by_hand.py [--seeds 5]
 """

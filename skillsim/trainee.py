@@ -113,8 +113,7 @@ class HandProfile:
             "correction_time_s",
             f"at least 1.5 delay_s + 2 (mass_kg + {DEVICE_MASS_KG}) / damping_ns_m = "
             f"{shortest:.3g} s (else the delayed visual correction oscillates): set it to "
-            f"{math.ceil(1e3 * shortest) / 1e3:g} or more (--hand-param correction_time_s=...), "
-            "or choose a shorter delay",
+            f"{math.ceil(1e3 * shortest) / 1e3:g} or more, or choose a shorter delay",
             self.correction_time_s,
         )
         require(
@@ -409,4 +408,6 @@ def hand_overrides(
             if f"hand.{field}:" in message or repr(field) in message
         ]
         sources = named or [source for _, source in changes.values()]
+        if "hand.correction_time_s:" in message:  # how to set it, on the command line
+            message += "; set it with --hand-param correction_time_s=SECONDS"
         raise ConfigError(f"{', '.join(sources)}: {message}") from None

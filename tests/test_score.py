@@ -87,7 +87,7 @@ def test_learnable_skill_inverts_the_cohort_interpolation(weight):
 def test_the_shipped_score_ranks_simulated_hands_and_its_checkpoint_documents_it():
     _, meta = load_score()
     assert meta["model"]["input"] in score.INPUTS and meta["command"].startswith("skillsim train")
-    metrics = meta["metrics"]  # the figures the README quotes, pinned
+    metrics = meta["metrics"]  # the figures docs/skill.md quotes, pinned
     assert metrics["held_out_graded"]["subject_r"] == pytest.approx(0.622, abs=1e-3)
     assert metrics["expert_vs_novice"]["subject_accuracy"] == pytest.approx(0.89)
     assert metrics["skillnet_expert_vs_novice"]["subject_accuracy"] == pytest.approx(0.945)

@@ -47,7 +47,7 @@ def test_held_out_accuracy_is_pinned_and_at_least_the_reference(model, held_out,
     skillnet = accuracies(expert_probability(model, held_out_windows.x), held_out_windows)
     assert skillnet["subjects"] == 200 and skillnet["windows"] == 8800
     # measured 0.935 / 0.945 (the paper's 98 % is not reached: the synthetic classes overlap,
-    # see the README); pinned a little below to absorb floating-point differences
+    # see docs/skill.md); pinned a little below to absorb floating-point differences
     assert skillnet["window_accuracy"] >= 0.925
     assert skillnet["subject_accuracy"] >= 0.93
     # the reference has 8 parameters: the first 40 training subjects per class are plenty

@@ -27,11 +27,11 @@ AXIS_PERMUTATIONS: tuple[tuple[int, int, int], ...] = tuple(itertools.permutatio
 #: 58-76 slave right; each block xyz(3), rotation(9), linear velocity(3), angular velocity(3),
 #: gripper(1). Default: the master right tool tip position, columns 20-22 (one-based).
 JIGSAWS_COLUMNS = 76
-#: positions (m) further than this from the device on any axis are rejected (the limit issue
-#: 9 sets; the Phantom's workspace is 0.38 m across, so a file in mm lands far outside)
+#: positions (m) further than this from the device on any axis are rejected (the Phantom's
+#: workspace is 0.38 m across, so a file in mm lands far outside)
 MAX_POSITION_M = 1.0
-#: the fastest step between two samples that is accepted, m/s (issue 9's example limit, an
-#: assumption well above any hand motion; a file at the wrong rate or a glitch exceeds it)
+#: the fastest step between two samples that is accepted, m/s (an assumption well above any
+#: hand motion; a file at the wrong rate or a glitch exceeds it)
 MAX_SPEED_M_S = 10.0
 JIGSAWS_DEFAULT_XYZ = (20, 21, 22)
 JIGSAWS_SKILLS = {"E": EXPERT, "N": NOVICE}  # intermediates ("I") are dropped

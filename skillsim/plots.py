@@ -62,7 +62,7 @@ def compare_figure(
     fig, axes = plt.subplots(1, len(measures), figsize=(3.4 * len(measures), 3.9), squeeze=False)
     width = 0.8 / len(policies)
     for ax, (measure, label) in zip(axes[0], measures.items(), strict=True):
-        top = 1.0 if measure == "expert_prob" else np.inf
+        top = RANGES.get(measure, (0.0, np.inf))[1]
         for j, policy in enumerate(policies):
             entries = [summary.get((policy, hand)) for hand in hands]
             means = np.array([np.nan if e is None else e[measure][0] for e in entries])

@@ -50,11 +50,17 @@ def _tracked_text_files() -> list[Path]:
 
 
 def test_nothing_in_the_repository_refers_to_files_outside_it():
-    outside = ("../shared", "design.md", "learning-v2.md", "learning-and-hand.md")
+    # the development notes' names, spelt in parts so that this file does not name them
+    outside = (
+        "../" + "shared",
+        "design" + ".md",
+        "learning-v2" + ".md",
+        "learning-and-hand" + ".md",
+    )
     found = [
         f"{path.relative_to(ROOT)}: {word}"
         for path in _tracked_text_files()
-        if path.is_file() and path.name != "test_house.py"
+        if path.is_file()
         for word in outside
         if word in path.read_text(errors="replace")
     ]
